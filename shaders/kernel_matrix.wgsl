@@ -1,0 +1,54 @@
+// Kernel matrix block: out[(c * n_rows + r) * 9 + 3 * a + b] = k(x_{row0 + r}, x_{cols[c]})[a][b].
+// The kernel's node functions (generated from the kernel tree, see src/kernel/wgsl.rs) are appended
+// below this template; `kernel_root` is replaced by the root node's name.
+// Each invocation computes one 3×3 entry; its only loops are the fixed 4×4 B-spline window and the
+// sample-covariance field count, so the per-invocation loop count is bounded by construction.
+
+struct Params {
+    n_rows: u32,
+    row0: u32,
+    n_cols: u32,
+    feat_len: u32,
+}
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read> feats: array<f32>;
+@group(0) @binding(2) var<storage, read> cols: array<u32>;
+@group(0) @binding(3) var<storage, read> fields: array<f32>;
+@group(0) @binding(4) var<storage, read_write> out: array<f32>;
+
+fn diag3(v: f32) -> mat3x3<f32> {
+    return mat3x3<f32>(vec3<f32>(v, 0.0, 0.0), vec3<f32>(0.0, v, 0.0), vec3<f32>(0.0, 0.0, v));
+}
+
+// One axis of the cubic B-spline kernel: Σ over the knots both 4-wide basis windows share.
+fn bspline_dim(ox: u32, oy: u32) -> f32 {
+    let o = i32(feats[oy] - feats[ox]);
+    var s = 0.0;
+    for (var a = 0; a < 4; a++) {
+        let b = a - o;
+        if (b >= 0 && b < 4) {
+            s += feats[ox + 1u + u32(a)] * feats[oy + 1u + u32(b)];
+        }
+    }
+    return s;
+}
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let r = gid.x;
+    let c = gid.y;
+    if (r >= params.n_rows || c >= params.n_cols) {
+        return;
+    }
+    let ox = (params.row0 + r) * params.feat_len;
+    let oy = cols[c] * params.feat_len;
+    let m = kernel_root(ox, oy);
+    let base = (c * params.n_rows + r) * 9u;
+    for (var a = 0u; a < 3u; a++) {
+        for (var b = 0u; b < 3u; b++) {
+            out[base + 3u * a + b] = m[b][a];
+        }
+    }
+}
+

@@ -1,0 +1,123 @@
+//! Posterior of a low-rank GP given noisy observations of the deformation at points on the
+//! reference (paper eq. 20), itself a low-rank GP on the same basis.
+//!
+//! With Q the rows of Φ·Λ^½ at the observed points and Σ the noise, the coefficient posterior is
+//! N(Qᵀ(QQᵀ + Σ)⁻¹(y − μ_L), I − Qᵀ(QQᵀ + Σ)⁻¹Q). This observation-space form stays well
+//! conditioned as the noise goes to zero, where the posterior interpolates the landmarks.
+
+use super::LowRankGp;
+use crate::error::Result;
+use crate::kernel::M3;
+use faer::linalg::solvers::Solve;
+use faer::{Mat, Side};
+
+/// An observed deformation at a point of the reference surface, given as a barycentric
+/// combination of vertices.
+#[derive(Clone, Debug)]
+pub struct Observation {
+    pub at: Vec<(u32, f64)>,
+    pub value: [f64; 3],
+    /// Noise covariance (mm²), positive definite.
+    pub noise: M3,
+}
+
+pub fn isotropic(var: f64) -> M3 {
+    [[var, 0.0, 0.0], [0.0, var, 0.0], [0.0, 0.0, var]]
+}
+
+impl LowRankGp {
+    /// Q (3L × r) and the prior mean at the observations.
+    fn at_observations(&self, obs: &[Observation]) -> (Mat<f64>, Vec<f64>) {
+        let r = self.rank();
+        let n3 = self.dim();
+        let mut q = Mat::<f64>::zeros(3 * obs.len(), r);
+        let mut mu = vec![0.0; 3 * obs.len()];
+        for (l, o) in obs.iter().enumerate() {
+            for &(v, w) in &o.at {
+                for a in 0..3 {
+                    let row = 3 * v as usize + a;
+                    mu[3 * l + a] += w * self.mean[row];
+                    for k in 0..r {
+                        q[(3 * l + a, k)] += w * self.basis[k * n3 + row] as f64 * self.variance[k].sqrt();
+                    }
+                }
+            }
+        }
+        (q, mu)
+    }
+
+    /// The posterior GP given the observations.
+    pub fn posterior(&self, obs: &[Observation]) -> Result<LowRankGp> {
+        if obs.is_empty() {
+            return Ok(self.clone());
+        }
+        for (l, o) in obs.iter().enumerate() {
+            if o.at.iter().any(|(v, _)| *v as usize >= self.n_points()) {
+                crate::bail!("observation {l} refers to a vertex outside the model");
+            }
+            if o.value.iter().chain(o.noise.iter().flatten()).any(|v| !v.is_finite()) {
+                crate::bail!("observation {l} has a non-finite value or noise");
+            }
+        }
+        let r = self.rank();
+        let m = 3 * obs.len();
+        let (q, mu) = self.at_observations(obs);
+        let mut kl = &q * q.transpose();
+        for (l, o) in obs.iter().enumerate() {
+            for a in 0..3 {
+                for b in 0..3 {
+                    kl[(3 * l + a, 3 * l + b)] += o.noise[a][b];
+                }
+            }
+        }
+        let Ok(chol) = kl.llt(Side::Lower) else {
+            crate::bail!("the landmark covariance is not positive definite: give each landmark some noise, or remove duplicate landmarks");
+        };
+        let resid = Mat::<f64>::from_fn(m, 1, |i, _| {
+            let (l, a) = (i / 3, i % 3);
+            obs[l].value[a] - mu[i]
+        });
+        let alpha_hat = q.transpose() * chol.solve(&resid);
+        // S = I − Qᵀ K_L⁻¹ Q; the posterior covariance in the old basis is Λ^½ S Λ^½ = W D Wᵀ.
+        let kq = chol.solve(&q);
+        let s = Mat::<f64>::identity(r, r) - q.transpose() * &kq;
+        let c = Mat::<f64>::from_fn(r, r, |i, j| {
+            0.5 * (s[(i, j)] + s[(j, i)]) * (self.variance[i] * self.variance[j]).sqrt()
+        });
+        let Ok(evd) = c.self_adjoint_eigen(Side::Lower) else {
+            crate::bail!("the posterior covariance could not be decomposed");
+        };
+        let d = evd.S().column_vector();
+        let w = evd.U();
+        let top = (0..r).map(|k| d[k]).fold(0.0, f64::max);
+        let mut keep: Vec<usize> = (0..r).filter(|&k| d[k] > 1e-12 * top).collect();
+        keep.sort_by(|&a, &b| d[b].total_cmp(&d[a]));
+        let w_keep = Mat::<f64>::from_fn(r, keep.len(), |i, j| w[(i, keep[j])]);
+
+        let mut post = self.clone();
+        let shift: Vec<f64> = (0..r).map(|k| alpha_hat[(k, 0)]).collect();
+        post.mean = self.instance(&shift);
+        post.variance = keep.iter().map(|&k| d[k]).collect();
+        post.basis = self.rotate_basis(&w_keep);
+        Ok(post)
+    }
+
+    /// Φ·W for an r × r' matrix W, in row blocks so no 3N × r f64 copy of the basis is made.
+    pub(crate) fn rotate_basis(&self, w: &Mat<f64>) -> Vec<f32> {
+        let n3 = self.dim();
+        let (r, r2) = (w.nrows(), w.ncols());
+        const ROWS: usize = 4096;
+        let mut out = vec![0f32; n3 * r2];
+        for r0 in (0..n3).step_by(ROWS) {
+            let nr = ROWS.min(n3 - r0);
+            let phi = Mat::<f64>::from_fn(nr, r, |i, k| self.basis[k * n3 + r0 + i] as f64);
+            let m = &phi * w;
+            for k in 0..r2 {
+                for (i, v) in m.col_as_slice(k).iter().enumerate() {
+                    out[k * n3 + r0 + i] = *v as f32;
+                }
+            }
+        }
+        out
+    }
+}

@@ -1,0 +1,261 @@
+//! The device: one wgpu context per process, shared by every GPU stage. Each stage module holds the
+//! dispatch and its CPU twin side by side; when no Vulkan device exists the twin runs and a warning
+//! says so once.
+
+pub mod kernel_matrix;
+pub mod probe;
+
+use crate::error::{Error, Result};
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, OnceLock};
+use wgpu::util::DeviceExt;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Binding {
+    Uniform,
+    Read,
+    ReadWrite,
+}
+
+pub struct Context {
+    pub device: wgpu::Device,
+    pub queue: wgpu::Queue,
+    pub info: wgpu::AdapterInfo,
+    pub limits: wgpu::Limits,
+    pipelines: Mutex<HashMap<String, Arc<wgpu::ComputePipeline>>>,
+}
+
+static CONTEXT: OnceLock<Option<Context>> = OnceLock::new();
+
+/// The process-wide GPU context, or None (with a one-time warning) if there is no usable adapter or
+/// `FACEMORPH_BACKEND=cpu` asks for the CPU twins.
+pub fn context() -> Option<&'static Context> {
+    CONTEXT
+        .get_or_init(|| {
+            if std::env::var("FACEMORPH_BACKEND").is_ok_and(|v| v.eq_ignore_ascii_case("cpu")) {
+                return None;
+            }
+            match Context::new().and_then(|c| probe::check_loops(&c).map(|_| c)) {
+                Ok(c) => Some(c),
+                Err(e) => {
+                    eprintln!("warning: no GPU device ({e}); running the CPU twins instead");
+                    None
+                }
+            }
+        })
+        .as_ref()
+}
+
+impl Context {
+    fn new() -> Result<Self> {
+        // lavapipe prints a harmless error at every instance creation without XDG_RUNTIME_DIR.
+        if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
+            let dir = std::env::temp_dir().join(format!("facemorph-xdg-{}", std::process::id()));
+            let _ = std::fs::create_dir_all(&dir);
+            // SAFETY: set once, before any thread of ours reads the environment concurrently.
+            unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
+        }
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+        if std::env::var_os("WGPU_BACKEND").is_none() {
+            desc.backends = wgpu::Backends::VULKAN | wgpu::Backends::METAL | wgpu::Backends::DX12;
+        }
+        let instance = wgpu::Instance::new(desc);
+        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::HighPerformance,
+            force_fallback_adapter: false,
+            compatible_surface: None,
+            apply_limit_buckets: false,
+        }))
+        .map_err(|e| Error::msg(format!("no adapter: {e}")))?;
+        let info = adapter.get_info();
+        let al = adapter.limits();
+        let limits = wgpu::Limits {
+            max_storage_buffer_binding_size: al.max_storage_buffer_binding_size,
+            max_buffer_size: al.max_buffer_size,
+            max_compute_workgroups_per_dimension: al.max_compute_workgroups_per_dimension,
+            max_storage_buffers_per_shader_stage: al.max_storage_buffers_per_shader_stage.min(16),
+            ..wgpu::Limits::downlevel_defaults()
+        };
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("facemorph"),
+            required_features: wgpu::Features::empty(),
+            required_limits: limits.clone(),
+            experimental_features: wgpu::ExperimentalFeatures::disabled(),
+            memory_hints: wgpu::MemoryHints::Performance,
+            trace: wgpu::Trace::Off,
+        }))
+        .map_err(|e| Error::msg(format!("device request failed: {e}")))?;
+        Ok(Context { device, queue, info, limits, pipelines: Mutex::new(HashMap::new()) })
+    }
+
+    pub fn describe(&self) -> String {
+        format!("{} ({:?}, driver {} {})", self.info.name, self.info.backend, self.info.driver, self.info.driver_info)
+    }
+
+    /// Largest storage binding we bind: lavapipe allows 128 MiB.
+    pub fn max_binding(&self) -> u64 {
+        (self.limits.max_storage_buffer_binding_size as u64).min(self.limits.max_buffer_size)
+    }
+
+    /// Compile (once per source) a compute pipeline with entry point `main` and the given bindings
+    /// at group 0, 0.. in order. Explicit layouts keep bindings a kernel does not use (the
+    /// sample-covariance fields, say) from being dropped by layout inference.
+    pub fn pipeline(&self, source: &str, bindings: &[Binding]) -> Result<Arc<wgpu::ComputePipeline>> {
+        let mut cache = self.pipelines.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(p) = cache.get(source) {
+            return Ok(p.clone());
+        }
+        // Validate with naga first so a bad shader is an error, not a device-lost panic.
+        let module = naga::front::wgsl::parse_str(source)
+            .map_err(|e| Error::msg(format!("WGSL parse error: {}", e.emit_to_string(source))))?;
+        naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
+            .validate(&module)
+            .map_err(|e| Error::msg(format!("WGSL validation error: {}", e.emit_to_string(source))))?;
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let entries: Vec<_> = bindings
+            .iter()
+            .enumerate()
+            .map(|(i, b)| wgpu::BindGroupLayoutEntry {
+                binding: i as u32,
+                visibility: wgpu::ShaderStages::COMPUTE,
+                ty: match b {
+                    Binding::Uniform => wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    Binding::Read | Binding::ReadWrite => wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Storage { read_only: *b == Binding::Read },
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                },
+                count: None,
+            })
+            .collect();
+        let bgl = self.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: None, entries: &entries });
+        let layout = self.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: None,
+            bind_group_layouts: &[Some(&bgl)],
+            immediate_size: 0,
+        });
+        let sm = self.device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: None,
+            source: wgpu::ShaderSource::Wgsl(source.into()),
+        });
+        let p = Arc::new(self.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: None,
+            layout: Some(&layout),
+            module: &sm,
+            entry_point: Some("main"),
+            compilation_options: Default::default(),
+            cache: None,
+        }));
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(Error::msg(format!("GPU pipeline creation failed: {e}")));
+        }
+        cache.insert(source.to_string(), p.clone());
+        Ok(p)
+    }
+
+    pub fn storage<T: bytemuck::Pod>(&self, data: &[T]) -> Result<wgpu::Buffer> {
+        let bytes: &[u8] = bytemuck::cast_slice(data);
+        if bytes.len() as u64 > self.max_binding() {
+            return Err(Error::msg(format!(
+                "a {} MiB GPU buffer exceeds the device's {} MiB binding limit",
+                bytes.len() >> 20,
+                self.max_binding() >> 20
+            )));
+        }
+        // Empty bindings are invalid: keep at least one element.
+        let padded;
+        let contents = if bytes.is_empty() {
+            padded = [0u8; 16];
+            &padded[..]
+        } else {
+            bytes
+        };
+        Ok(self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: None,
+            contents,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+        }))
+    }
+
+    pub fn uniform<T: bytemuck::Pod>(&self, v: &T) -> wgpu::Buffer {
+        self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: None,
+            contents: bytemuck::bytes_of(v),
+            usage: wgpu::BufferUsages::UNIFORM,
+        })
+    }
+
+    pub fn output(&self, bytes: u64) -> wgpu::Buffer {
+        self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: None,
+            size: bytes.max(16),
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        })
+    }
+
+    /// Run one dispatch of `pipeline` with `buffers` bound at 0, 1, … and copy `out` back.
+    pub fn run(
+        &self,
+        pipeline: &wgpu::ComputePipeline,
+        buffers: &[&wgpu::Buffer],
+        workgroups: [u32; 3],
+        out: &wgpu::Buffer,
+        out_bytes: u64,
+    ) -> Result<Vec<u8>> {
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let layout = pipeline.get_bind_group_layout(0);
+        let entries: Vec<_> = buffers
+            .iter()
+            .enumerate()
+            .map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
+            .collect();
+        let bind = self.device.create_bind_group(&wgpu::BindGroupDescriptor { label: None, layout: &layout, entries: &entries });
+        let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: None,
+            size: out_bytes.max(16),
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut enc = self.device.create_command_encoder(&Default::default());
+        {
+            let mut pass = enc.begin_compute_pass(&Default::default());
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, &bind, &[]);
+            pass.dispatch_workgroups(workgroups[0], workgroups[1], workgroups[2]);
+        }
+        enc.copy_buffer_to_buffer(out, 0, &staging, 0, out_bytes.max(16));
+        self.queue.submit([enc.finish()]);
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(Error::msg(format!("GPU dispatch failed: {e}")));
+        }
+        let slice = staging.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.device
+            .poll(wgpu::PollType::Wait { submission_index: None, timeout: None })
+            .map_err(|e| Error::msg(format!("GPU poll failed: {e}")))?;
+        rx.recv()
+            .map_err(|_| Error::msg("GPU read-back was dropped"))?
+            .map_err(|e| Error::msg(format!("GPU read-back failed: {e}")))?;
+        let data = slice
+            .get_mapped_range()
+            .map_err(|e| Error::msg(format!("GPU read-back failed: {e}")))?[..out_bytes as usize]
+            .to_vec();
+        staging.unmap();
+        Ok(data)
+    }
+}
+
+/// Split `total` items into chunks of at most `max` for dispatches.
+pub fn chunks(total: usize, max: usize) -> impl Iterator<Item = (usize, usize)> {
+    let max = max.max(1);
+    (0..total.div_ceil(max)).map(move |i| (i * max, max.min(total - i * max)))
+}

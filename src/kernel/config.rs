@@ -1,0 +1,173 @@
+//! Prior configuration files (TOML): which kernels, at which scales, in which regions, how
+//! symmetric. Users describe a face prior here, not in code; `assets/face-prior.toml` holds the
+//! paper's defaults and documents every field.
+
+use super::region::Region;
+use super::Kernel;
+use crate::error::{Error, Result};
+use crate::landmarks::Landmark;
+use serde::Deserialize;
+use std::path::Path;
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PriorConfig {
+    /// Kernel terms, summed.
+    #[serde(rename = "term")]
+    pub terms: Vec<Term>,
+    #[serde(default, rename = "region")]
+    pub regions: Vec<RegionRule>,
+    /// Fall-off ρ (mm) of every region indicator w = exp(−d²/ρ²).
+    #[serde(default = "default_falloff")]
+    pub region_falloff: f64,
+    pub symmetry: Option<Symmetry>,
+}
+
+fn default_falloff() -> f64 {
+    40.0
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, tag = "kind", rename_all = "lowercase")]
+pub enum Term {
+    /// scale² · exp(−r²/σ²) · I (scalismo's GaussianKernel3D(sigma, scale)).
+    Gaussian {
+        sigma: f64,
+        scale: f64,
+        #[serde(default)]
+        regions: Vec<String>,
+    },
+    /// scale · BSplineKernel3D(3, level) · I (knot spacing 2^−level mm; scale multiplies, as in
+    /// scalismo's face kernel).
+    Bspline {
+        level: i32,
+        scale: f64,
+        #[serde(default)]
+        regions: Vec<String>,
+    },
+}
+
+/// A region: balls of `radius` mm around the listed reference landmarks.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RegionRule {
+    pub name: String,
+    pub landmarks: Vec<String>,
+    pub radius: f64,
+}
+
+/// final = weight · k_sym + (1 − weight) · k, with k_sym(x, y) = k(x, y) + R k(x, ȳ).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Symmetry {
+    pub weight: f64,
+    #[serde(default = "default_normal")]
+    pub normal: [f64; 3],
+    #[serde(default)]
+    pub offset: f64,
+}
+
+fn default_normal() -> [f64; 3] {
+    [1.0, 0.0, 0.0]
+}
+
+impl PriorConfig {
+    pub fn read(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::file(path, e))?;
+        Self::parse(&text).map_err(|e| e.in_file(path))
+    }
+
+    pub fn parse(text: &str) -> Result<Self> {
+        let c: PriorConfig = toml::from_str(text).map_err(|e| Error::msg(e.message().to_string()))?;
+        if c.terms.is_empty() {
+            crate::bail!("the prior has no [[term]]");
+        }
+        Ok(c)
+    }
+
+    /// Whether building the kernel needs reference landmarks.
+    pub fn needs_landmarks(&self) -> bool {
+        self.terms.iter().any(|t| !t.regions().is_empty())
+    }
+
+    /// The kernel, with regions placed by the reference landmarks (only needed if a term uses
+    /// regions). Errors name what is wrong: an unknown region, a missing landmark, a non-positive
+    /// scale, a symmetry weight outside [0, 1].
+    pub fn kernel(&self, landmarks: Option<&[Landmark]>) -> Result<Kernel> {
+        let mut sum = Vec::new();
+        for (i, t) in self.terms.iter().enumerate() {
+            let base = match *t {
+                Term::Gaussian { sigma, scale, .. } => Kernel::gaussian(sigma, scale),
+                Term::Bspline { level, scale, .. } => {
+                    if !(scale.is_finite() && scale > 0.0) {
+                        crate::bail!("term {} (b-spline level {level}): scale must be positive, got {scale}", i + 1);
+                    }
+                    scale * Kernel::bspline(level)
+                }
+            };
+            base.validate().map_err(|e| Error::msg(format!("term {}: {e}", i + 1)))?;
+            let names = t.regions();
+            let k = if names.is_empty() {
+                base
+            } else {
+                Kernel::weighted(self.region(names, landmarks)?, base)
+            };
+            sum.push(k);
+        }
+        let k = if sum.len() == 1 { sum.pop().expect("one term") } else { Kernel::Sum(sum) };
+        let k = match &self.symmetry {
+            None => k,
+            Some(s) => {
+                if !(0.0..=1.0).contains(&s.weight) {
+                    crate::bail!("symmetry weight must lie in [0, 1], got {}", s.weight);
+                }
+                let len = s.normal.iter().map(|v| v * v).sum::<f64>().sqrt();
+                if !(len.is_finite() && len > 0.0) {
+                    crate::bail!("symmetry normal {:?} has no direction", s.normal);
+                }
+                let normal = s.normal.map(|v| v / len);
+                let sym = Kernel::Symmetric { normal, offset: s.offset / len, inner: Box::new(k.clone()) };
+                match s.weight {
+                    w if w == 1.0 => sym,
+                    w if w == 0.0 => k,
+                    w => w * sym + (1.0 - w) * k,
+                }
+            }
+        };
+        k.validate()?;
+        Ok(k)
+    }
+
+    fn region(&self, names: &[String], landmarks: Option<&[Landmark]>) -> Result<Region> {
+        let Some(lms) = landmarks else {
+            crate::bail!("regions {names:?} need reference landmarks (--landmarks)");
+        };
+        let mut balls = Vec::new();
+        for name in names {
+            let Some(rule) = self.regions.iter().find(|r| &r.name == name) else {
+                crate::bail!("unknown region '{name}' (define it with [[region]])");
+            };
+            if !(rule.radius.is_finite() && rule.radius >= 0.0) {
+                crate::bail!("region '{name}': radius must be non-negative");
+            }
+            for id in &rule.landmarks {
+                let Some(l) = crate::landmarks::find(lms, id) else {
+                    crate::bail!("region '{name}' needs landmark '{id}', which the reference landmarks lack");
+                };
+                balls.push((l.point, rule.radius));
+            }
+        }
+        if !(self.region_falloff.is_finite() && self.region_falloff > 0.0) {
+            crate::bail!("region_falloff must be positive");
+        }
+        Ok(Region { name: names.join("+"), balls, falloff: self.region_falloff })
+    }
+}
+
+impl Term {
+    fn regions(&self) -> &[String] {
+        match self {
+            Term::Gaussian { regions, .. } | Term::Bspline { regions, .. } => regions,
+        }
+    }
+}

@@ -1,0 +1,2 @@
+//! Rendering: a small CPU preview rasterizer for looking at meshes as PNG contact sheets.
+pub mod preview;
