@@ -1,0 +1,287 @@
+//! Triangle meshes on the host: f64 positions, u32 triangles, optional per-vertex RGBA.
+//!
+//! Readers keep the file's vertex order and every vertex, referenced or not, because landmark
+//! and model files name vertices by their index in the file.
+
+mod closest;
+pub mod decimate;
+mod obj;
+mod ply;
+mod sampling;
+
+pub use closest::point_triangle_closest;
+
+use crate::error::{Error, Result};
+use std::path::Path;
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct TriangleMesh {
+    pub positions: Vec<[f64; 3]>,
+    pub triangles: Vec<[u32; 3]>,
+    /// Per-vertex RGBA in [0,1], if the file had colours.
+    pub colors: Option<Vec<[f32; 4]>>,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum Format {
+    Obj,
+    Ply,
+}
+
+fn format_of(path: &Path) -> Result<Format> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase());
+    match ext.as_deref() {
+        Some("obj") => Ok(Format::Obj),
+        Some("ply") => Ok(Format::Ply),
+        Some(e) => Err(Error::file(
+            path,
+            format!("unknown mesh format '.{e}' (expected .obj or .ply)"),
+        )),
+        None => Err(Error::file(
+            path,
+            "no file extension: cannot tell the mesh format (expected .obj or .ply)",
+        )),
+    }
+}
+
+impl TriangleMesh {
+    pub fn new(positions: Vec<[f64; 3]>, triangles: Vec<[u32; 3]>) -> Result<Self> {
+        let mesh = TriangleMesh {
+            positions,
+            triangles,
+            colors: None,
+        };
+        mesh.validate().map_err(Error::msg)?;
+        Ok(mesh)
+    }
+
+    /// Reads `.obj` or `.ply` (by extension, any case); the result always passes `validate`.
+    pub fn read(path: &Path) -> Result<Self> {
+        let format = format_of(path)?;
+        let bytes = std::fs::read(path).map_err(|e| Error::file(path, e))?;
+        if bytes.is_empty() {
+            return Err(Error::file(path, "empty file"));
+        }
+        let mesh = match format {
+            Format::Obj => obj::parse(&bytes),
+            Format::Ply => ply::parse(&bytes),
+        }
+        .map_err(|e| Error::file(path, one_line(&e)))?;
+        mesh.validate().map_err(|e| Error::file(path, e))?;
+        Ok(mesh)
+    }
+
+    /// Writes by extension: `.ply` as binary little endian (doubles, so it reads back exactly),
+    /// `.obj` as text. Refuses a mesh that fails `validate`, since it could not be read back.
+    pub fn write(&self, path: &Path) -> Result<()> {
+        let format = format_of(path)?;
+        self.validate().map_err(|e| Error::file(path, e))?;
+        let bytes = match format {
+            Format::Obj => obj::write(self),
+            Format::Ply => ply::write(self, ply::WriteFormat::BinaryLittleEndian),
+        };
+        std::fs::write(path, bytes).map_err(|e| Error::file(path, e))
+    }
+
+    pub fn write_ply_ascii(&self, path: &Path) -> Result<()> {
+        self.validate().map_err(|e| Error::file(path, e))?;
+        let bytes = ply::write(self, ply::WriteFormat::Ascii);
+        std::fs::write(path, bytes).map_err(|e| Error::file(path, e))
+    }
+
+    /// Checks what every reader guarantees: finite coordinates, indices in range, no triangle
+    /// with a repeated vertex or exactly zero area, one colour per vertex with channels in [0,1].
+    /// Near-degenerate triangles pass: real scans have them.
+    pub fn validate(&self) -> std::result::Result<(), String> {
+        let n = self.positions.len();
+        if n > u32::MAX as usize {
+            return Err(format!("{n} vertices: more than u32 indices can address"));
+        }
+        for (i, p) in self.positions.iter().enumerate() {
+            if !p.iter().all(|c| c.is_finite()) {
+                return Err(format!("vertex {i} has a non-finite coordinate {p:?}"));
+            }
+        }
+        for (t, tri) in self.triangles.iter().enumerate() {
+            if let Some(&bad) = tri.iter().find(|&&v| v as usize >= n) {
+                return Err(format!(
+                    "triangle {t} {tri:?} refers to vertex {bad} (0-based), but there are only {n} vertices"
+                ));
+            }
+            if tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2] {
+                return Err(format!(
+                    "triangle {t} {tri:?} is degenerate (repeated vertex)"
+                ));
+            }
+            let [a, b, c] = tri.map(|v| self.positions[v as usize]);
+            if cross(sub(b, a), sub(c, a)) == [0.0; 3] {
+                return Err(format!("triangle {t} {tri:?} is degenerate (zero area)"));
+            }
+        }
+        if let Some(colors) = &self.colors {
+            if colors.len() != n {
+                return Err(format!(
+                    "{} colours for {n} vertices: need one per vertex",
+                    colors.len()
+                ));
+            }
+            for (i, c) in colors.iter().enumerate() {
+                if !c.iter().all(|x| (0.0..=1.0).contains(x)) {
+                    return Err(format!("vertex {i} has colour {c:?} outside [0, 1]"));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Area-weighted unit normals (right-hand rule on the triangle winding). A vertex in no
+    /// triangle, or whose weighted normals cancel exactly, gets the zero vector.
+    pub fn vertex_normals(&self) -> Vec<[f64; 3]> {
+        let mut normals = vec![[0.0; 3]; self.positions.len()];
+        for tri in &self.triangles {
+            let [a, b, c] = tri.map(|v| self.positions[v as usize]);
+            // The cross product's length is twice the area: exactly the weight wanted.
+            let n = cross(sub(b, a), sub(c, a));
+            for &v in tri {
+                normals[v as usize] = add(normals[v as usize], n);
+            }
+        }
+        for n in &mut normals {
+            let len = norm(*n);
+            *n = if len > 0.0 {
+                scale(*n, 1.0 / len)
+            } else {
+                [0.0; 3]
+            };
+        }
+        normals
+    }
+
+    /// True for vertices on an edge that exactly one triangle uses (holes and the outer rim).
+    /// Edges shared by three or more triangles are non-manifold, not boundary.
+    pub fn boundary_vertices(&self) -> Vec<bool> {
+        let mut edges: Vec<(u32, u32)> = Vec::with_capacity(self.triangles.len() * 3);
+        for &[a, b, c] in &self.triangles {
+            for (u, v) in [(a, b), (b, c), (c, a)] {
+                edges.push((u.min(v), u.max(v)));
+            }
+        }
+        edges.sort_unstable();
+        let mut boundary = vec![false; self.positions.len()];
+        let mut i = 0;
+        while i < edges.len() {
+            let mut j = i + 1;
+            while j < edges.len() && edges[j] == edges[i] {
+                j += 1;
+            }
+            if j - i == 1 {
+                boundary[edges[i].0 as usize] = true;
+                boundary[edges[i].1 as usize] = true;
+            }
+            i = j;
+        }
+        boundary
+    }
+
+    pub fn area(&self) -> f64 {
+        (0..self.triangles.len())
+            .map(|t| self.triangle_area(t))
+            .sum()
+    }
+
+    pub(crate) fn triangle_area(&self, t: usize) -> f64 {
+        let [a, b, c] = self.triangles[t].map(|v| self.positions[v as usize]);
+        0.5 * norm(cross(sub(b, a), sub(c, a)))
+    }
+
+    /// `n` points uniformly distributed over the surface (by area), each with its triangle.
+    /// Empty if the mesh has no area.
+    pub fn sample_surface(&self, n: usize, rng: &mut impl rand::Rng) -> Vec<([f64; 3], u32)> {
+        sampling::sample_surface(self, n, rng)
+    }
+
+    /// Exact closest surface point by brute force over all triangles: meant for a few queries
+    /// such as landmarks. Returns (point, triangle, distance); with no triangles,
+    /// (`p`, `u32::MAX`, infinity).
+    pub fn closest_point(&self, p: [f64; 3]) -> ([f64; 3], u32, f64) {
+        closest::closest_point(self, p)
+    }
+
+    /// (min, max) corners; for a mesh without vertices, (+inf, -inf) in every coordinate.
+    pub fn bounding_box(&self) -> ([f64; 3], [f64; 3]) {
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for p in &self.positions {
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        (lo, hi)
+    }
+
+    /// The same mesh (triangles, colours) with every position mapped by `f`.
+    pub fn transformed(&self, f: impl Fn([f64; 3]) -> [f64; 3]) -> Self {
+        TriangleMesh {
+            positions: self.positions.iter().map(|&p| f(p)).collect(),
+            triangles: self.triangles.clone(),
+            colors: self.colors.clone(),
+        }
+    }
+}
+
+/// Error text quoting file content stays one short line: control characters are escaped and
+/// long quotes cut, so a CLI can print it as is.
+pub(crate) fn one_line(s: &str) -> String {
+    const MAX: usize = 400;
+    let mut out = String::with_capacity(s.len().min(MAX + 8));
+    for (i, c) in s.chars().enumerate() {
+        if i == MAX {
+            out.push_str(" [...]");
+            break;
+        }
+        if c.is_control() {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+#[inline]
+pub(crate) fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+#[inline]
+pub(crate) fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+#[inline]
+pub(crate) fn scale(a: [f64; 3], s: f64) -> [f64; 3] {
+    [a[0] * s, a[1] * s, a[2] * s]
+}
+
+#[inline]
+pub(crate) fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+#[inline]
+pub(crate) fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+#[inline]
+pub(crate) fn norm(a: [f64; 3]) -> f64 {
+    dot(a, a).sqrt()
+}

@@ -1,0 +1,152 @@
+//! Wavefront OBJ: positions (with optional `r g b [a]` vertex colours) and faces.
+//!
+//! Not tobj: tobj renumbers vertices in order of first use by a face and drops unused ones,
+//! which breaks landmark files and models that name vertices by their index in the file, and
+//! it parses coordinates as f32. Texture coordinates, normals, groups and materials are
+//! skipped; all objects and groups share one vertex list, so they are simply concatenated.
+
+use super::TriangleMesh;
+use std::fmt::Write as _;
+
+pub(super) fn parse(bytes: &[u8]) -> Result<TriangleMesh, String> {
+    let text = String::from_utf8_lossy(bytes);
+    let mut positions: Vec<[f64; 3]> = Vec::new();
+    let mut colors: Vec<Option<[f32; 4]>> = Vec::new();
+    let mut triangles: Vec<[u32; 3]> = Vec::new();
+    let mut face: Vec<u32> = Vec::new();
+    let mut pending = String::new();
+
+    // Lone '\r' line ends (classic Mac) only count when the file has no '\n' at all.
+    let separator = if text.contains('\n') { '\n' } else { '\r' };
+    for (line_no, raw) in text.split(separator).enumerate() {
+        let raw = raw.strip_suffix('\r').unwrap_or(raw);
+        // A trailing backslash continues the statement on the next line.
+        if let Some(head) = raw.strip_suffix('\\') {
+            pending.push_str(head);
+            pending.push(' ');
+            continue;
+        }
+        let joined;
+        let line = if pending.is_empty() {
+            raw
+        } else {
+            pending.push_str(raw);
+            joined = std::mem::take(&mut pending);
+            joined.as_str()
+        };
+        let line = line.split('#').next().unwrap_or("");
+        let mut words = line.split_whitespace();
+        let at = |what: &str| format!("line {}: {what}", line_no + 1);
+        match words.next() {
+            Some("v") => {
+                let vals: Vec<&str> = words.collect();
+                let coord = |i: usize| -> Result<f64, String> {
+                    vals[i]
+                        .parse::<f64>()
+                        .map_err(|_| at(&format!("malformed coordinate '{}'", vals[i])))
+                };
+                let colour = |i: usize| -> Result<f32, String> {
+                    vals[i]
+                        .parse::<f32>()
+                        .map_err(|_| at(&format!("malformed colour '{}'", vals[i])))
+                };
+                if !matches!(vals.len(), 3 | 4 | 6 | 7) {
+                    return Err(at(&format!(
+                        "vertex has {} values; expected x y z, x y z w, x y z r g b or x y z r g b a",
+                        vals.len()
+                    )));
+                }
+                let mut p = [coord(0)?, coord(1)?, coord(2)?];
+                let mut c = None;
+                if vals.len() == 4 {
+                    let w = coord(3)?;
+                    if w == 0.0 {
+                        return Err(at("vertex has homogeneous weight w = 0"));
+                    }
+                    p = p.map(|x| x / w);
+                } else if vals.len() >= 6 {
+                    let a = if vals.len() == 7 { colour(6)? } else { 1.0 };
+                    c = Some([colour(3)?, colour(4)?, colour(5)?, a]);
+                }
+                positions.push(p);
+                colors.push(c);
+            }
+            Some("f") => {
+                face.clear();
+                for word in words {
+                    face.push(vertex_ref(word, positions.len()).map_err(|e| at(&e))?);
+                }
+                if face.len() < 3 {
+                    return Err(at(&format!(
+                        "face has {} vertices; need at least 3",
+                        face.len()
+                    )));
+                }
+                for k in 1..face.len() - 1 {
+                    triangles.push([face[0], face[k], face[k + 1]]);
+                }
+            }
+            // Everything else (vt, vn, o, g, s, usemtl, mtllib, l, p, free-form geometry) does not
+            // change the triangle mesh.
+            _ => {}
+        }
+    }
+    if !pending.is_empty() {
+        return Err("file ends inside a continued line".into());
+    }
+    if positions.is_empty() {
+        return Err("no vertices ('v' lines)".into());
+    }
+    let colors = match colors.iter().position(Option::is_none) {
+        None => Some(colors.into_iter().flatten().collect()),
+        Some(_) if colors.iter().all(Option::is_none) => None,
+        Some(i) => {
+            return Err(format!(
+                "vertex {i} has no colour although other vertices have one"
+            ))
+        }
+    };
+    Ok(TriangleMesh {
+        positions,
+        triangles,
+        colors,
+    })
+}
+
+/// `v`, `v/vt`, `v//vn` or `v/vt/vn`, 1-based, or negative = relative to the vertices so far.
+fn vertex_ref(word: &str, defined: usize) -> Result<u32, String> {
+    let v = word.split('/').next().unwrap_or("");
+    let i: i64 = v
+        .parse()
+        .map_err(|_| format!("malformed face vertex '{word}'"))?;
+    let index = match i {
+        0 => return Err(format!("face vertex '{word}': OBJ indices start at 1")),
+        i if i > 0 => i - 1,
+        i => defined as i64 + i,
+    };
+    if index < 0 {
+        return Err(format!(
+            "face vertex '{word}' points before the first vertex ({defined} defined so far)"
+        ));
+    }
+    u32::try_from(index).map_err(|_| format!("face vertex '{word}' is out of range"))
+}
+
+pub(super) fn write(mesh: &TriangleMesh) -> Vec<u8> {
+    let mut s = String::with_capacity(mesh.positions.len() * 60 + mesh.triangles.len() * 24);
+    // Alpha is not written: OBJ vertex colours are RGB.
+    s.push_str("# facemorph\n");
+    for (i, p) in mesh.positions.iter().enumerate() {
+        // {:?} is the shortest text that parses back to the same f64.
+        let _ = write!(s, "v {:?} {:?} {:?}", p[0], p[1], p[2]);
+        if let Some(c) = &mesh.colors {
+            let c = c[i];
+            let _ = write!(s, " {:?} {:?} {:?}", c[0], c[1], c[2]);
+        }
+        s.push('\n');
+    }
+    for t in &mesh.triangles {
+        let _ = writeln!(s, "f {} {} {}", t[0] + 1, t[1] + 1, t[2] + 1);
+    }
+    s.into_bytes()
+}
