@@ -3,12 +3,15 @@
 //! Stages, each depending only on those before it:
 //! `mesh`/`landmarks` → `kernel` → `gp` → `model` → `render`, plus `gpu` (device and GPU stages).
 
+pub mod cli;
 pub mod error;
+pub mod gp;
 pub mod gpu;
 pub mod kernel;
-pub mod gp;
 pub mod landmarks;
 pub mod mesh;
+pub mod model;
+pub mod reference;
 pub mod render;
 
 pub use error::{Error, Result};

@@ -10,8 +10,22 @@ use faer::linalg::solvers::DenseSolveCore;
 use faer::{Mat, Side};
 use rand::SeedableRng;
 
-fn build(kernel: &Kernel, mesh: &facemorph::mesh::TriangleMesh, rank: usize) -> (LowRankGp, facemorph::gp::BuildReport) {
-    LowRankGp::pivoted_cholesky(kernel, mesh, Stop { max_rank: rank, variance: 1.0 }, Backend::Auto, |_| {}).unwrap()
+fn build(
+    kernel: &Kernel,
+    mesh: &facemorph::mesh::TriangleMesh,
+    rank: usize,
+) -> (LowRankGp, facemorph::gp::BuildReport) {
+    LowRankGp::pivoted_cholesky(
+        kernel,
+        mesh,
+        Stop {
+            max_rank: rank,
+            variance: 1.0,
+        },
+        Backend::Auto,
+        |_| {},
+    )
+    .unwrap()
 }
 
 fn scalar_matrix(k: &Kernel, pts: &[[f64; 3]], comp: usize) -> Mat<f64> {
@@ -24,23 +38,44 @@ fn pivoted_cholesky_reproduces_the_exact_leading_eigenvalues() {
     let mesh = common::symmetric_grid(45, 90.0); // 2025 vertices
     let k = Kernel::gaussian(30.0, 10.0);
     let (gp, report) = build(&k, &mesh, 900);
-    let exact = scalar_matrix(&k, &mesh.positions, 0).self_adjoint_eigenvalues(Side::Lower).unwrap();
+    let exact = scalar_matrix(&k, &mesh.positions, 0)
+        .self_adjoint_eigenvalues(Side::Lower)
+        .unwrap();
     let mut exact: Vec<f64> = exact.into_iter().rev().collect();
     // The 3N matrix is three copies of the scalar one: every eigenvalue three times.
     exact = exact.iter().flat_map(|v| [*v; 3]).collect();
     for i in 0..60 {
         let rel = (gp.variance[i] - exact[i]).abs() / exact[i];
-        assert!(rel < 1e-3, "eigenvalue {i}: {} vs exact {} ({rel:e})", gp.variance[i], exact[i]);
+        assert!(
+            rel < 1e-3,
+            "eigenvalue {i}: {} vs exact {} ({rel:e})",
+            gp.variance[i],
+            exact[i]
+        );
     }
     // The reported captured fraction, checked against the basis' own marginal variances.
     let total = 3.0 * 100.0 * mesh.positions.len() as f64;
     assert!((report.total_variance - total).abs() < 1e-9 * total);
-    let in_basis: f64 = gp.marginal_variance().iter().map(|v| v[0] + v[1] + v[2]).sum();
-    assert!((report.captured_fraction - in_basis / total).abs() < 1e-6, "{} vs {}", report.captured_fraction, in_basis / total);
+    let in_basis: f64 = gp
+        .marginal_variance()
+        .iter()
+        .map(|v| v[0] + v[1] + v[2])
+        .sum();
+    assert!(
+        (report.captured_fraction - in_basis / total).abs() < 1e-6,
+        "{} vs {}",
+        report.captured_fraction,
+        in_basis / total
+    );
     assert!(report.captured_fraction > 0.99 && report.captured_fraction <= 1.0 + 1e-12);
     // Orthonormal basis.
     for (a, b) in [(0, 0), (0, 1), (5, 17), (100, 100)] {
-        let dot: f64 = gp.phi(a).iter().zip(gp.phi(b)).map(|(x, y)| *x as f64 * *y as f64).sum();
+        let dot: f64 = gp
+            .phi(a)
+            .iter()
+            .zip(gp.phi(b))
+            .map(|(x, y)| *x as f64 * *y as f64)
+            .sum();
         assert!((dot - if a == b { 1.0 } else { 0.0 }).abs() < 1e-5);
     }
 }
@@ -49,8 +84,22 @@ fn pivoted_cholesky_reproduces_the_exact_leading_eigenvalues() {
 fn variance_stop_reports_the_fraction_reached() {
     let mesh = common::symmetric_grid(20, 90.0);
     let k = Kernel::gaussian(20.0, 1.0);
-    let (_, report) = LowRankGp::pivoted_cholesky(&k, &mesh, Stop { max_rank: 10_000, variance: 0.9 }, Backend::Auto, |_| {}).unwrap();
-    assert!(report.captured_fraction >= 0.9 && report.captured_fraction < 0.95, "{}", report.captured_fraction);
+    let (_, report) = LowRankGp::pivoted_cholesky(
+        &k,
+        &mesh,
+        Stop {
+            max_rank: 10_000,
+            variance: 0.9,
+        },
+        Backend::Auto,
+        |_| {},
+    )
+    .unwrap();
+    assert!(
+        report.captured_fraction >= 0.9 && report.captured_fraction < 0.95,
+        "{}",
+        report.captured_fraction
+    );
 }
 
 fn small_problem() -> (facemorph::mesh::TriangleMesh, Kernel) {
@@ -61,15 +110,28 @@ fn small_problem() -> (facemorph::mesh::TriangleMesh, Kernel) {
 fn posterior_interpolates_landmarks_as_noise_vanishes() {
     let (mesh, k) = small_problem();
     let (gp, _) = build(&k, &mesh, 3 * 81);
-    let obs: Vec<Observation> = [(0u32, [3.0, -2.0, 1.0]), (40, [0.0, 5.0, -4.0]), (77, [-6.0, 1.0, 2.0])]
-        .iter()
-        .map(|&(v, value)| Observation { at: vec![(v, 1.0)], value, noise: isotropic(1e-9) })
-        .collect();
+    let obs: Vec<Observation> = [
+        (0u32, [3.0, -2.0, 1.0]),
+        (40, [0.0, 5.0, -4.0]),
+        (77, [-6.0, 1.0, 2.0]),
+    ]
+    .iter()
+    .map(|&(v, value)| Observation {
+        at: vec![(v, 1.0)],
+        value,
+        noise: isotropic(1e-9),
+    })
+    .collect();
     let post = gp.posterior(&obs).unwrap();
     for o in &obs {
         let v = o.at[0].0 as usize;
         for a in 0..3 {
-            assert!((post.mean[3 * v + a] - o.value[a]).abs() < 1e-3, "vertex {v}: {} vs {}", post.mean[3 * v + a], o.value[a]);
+            assert!(
+                (post.mean[3 * v + a] - o.value[a]).abs() < 1e-3,
+                "vertex {v}: {} vs {}",
+                post.mean[3 * v + a],
+                o.value[a]
+            );
         }
     }
 }
@@ -79,12 +141,21 @@ fn posterior_variance_at_a_landmark_shrinks_to_the_noise() {
     let (mesh, k) = small_problem();
     let (gp, _) = build(&k, &mesh, 3 * 81);
     let noise = 0.5;
-    let post = gp.posterior(&[Observation { at: vec![(40, 1.0)], value: [1.0, 2.0, 3.0], noise: isotropic(noise) }]).unwrap();
+    let post = gp
+        .posterior(&[Observation {
+            at: vec![(40, 1.0)],
+            value: [1.0, 2.0, 3.0],
+            noise: isotropic(noise),
+        }])
+        .unwrap();
     let prior = gp.marginal_variance()[40][0];
     let after = post.marginal_variance()[40][0];
     // One landmark: σ²_post = σ²·s²/(σ² + s²), close to the noise when the prior is wide.
     let want = noise * prior / (noise + prior);
-    assert!((after - want).abs() < 1e-3 * want, "{after} vs {want} (prior {prior})");
+    assert!(
+        (after - want).abs() < 1e-3 * want,
+        "{after} vs {want} (prior {prior})"
+    );
     assert!(after < noise);
 }
 
@@ -96,19 +167,32 @@ fn posterior_matches_dense_gp_regression() {
     let obs_v = [3usize, 31, 64];
     let values = [[1.0, -1.0, 0.5], [2.0, 0.0, -3.0], [-1.0, 4.0, 1.0]];
     let noise = 0.3;
-    let obs: Vec<Observation> =
-        obs_v.iter().zip(values).map(|(&v, value)| Observation { at: vec![(v as u32, 1.0)], value, noise: isotropic(noise) }).collect();
+    let obs: Vec<Observation> = obs_v
+        .iter()
+        .zip(values)
+        .map(|(&v, value)| Observation {
+            at: vec![(v as u32, 1.0)],
+            value,
+            noise: isotropic(noise),
+        })
+        .collect();
     let post = gp.posterior(&obs).unwrap();
     // Dense: the kernel is diagonal, so each coordinate is an independent scalar GP.
     let kk = scalar_matrix(&k, &mesh.positions, 0);
-    let kll = Mat::from_fn(3, 3, |i, j| kk[(obs_v[i], obs_v[j])] + if i == j { noise } else { 0.0 });
+    let kll = Mat::from_fn(3, 3, |i, j| {
+        kk[(obs_v[i], obs_v[j])] + if i == j { noise } else { 0.0 }
+    });
     let kinv = kll.llt(Side::Lower).unwrap().inverse();
     for a in 0..3 {
         let y = Mat::from_fn(3, 1, |i, _| values[i][a]);
         let w = &kinv * &y;
         for v in 0..n {
             let mean: f64 = (0..3).map(|i| kk[(v, obs_v[i])] * w[(i, 0)]).sum();
-            assert!((post.mean[3 * v + a] - mean).abs() < 1e-4, "mean at {v},{a}: {} vs {mean}", post.mean[3 * v + a]);
+            assert!(
+                (post.mean[3 * v + a] - mean).abs() < 1e-4,
+                "mean at {v},{a}: {} vs {mean}",
+                post.mean[3 * v + a]
+            );
             let mut var = kk[(v, v)];
             for i in 0..3 {
                 for j in 0..3 {
@@ -116,7 +200,10 @@ fn posterior_matches_dense_gp_regression() {
                 }
             }
             let got = post.marginal_variance()[v][a];
-            assert!((got - var).abs() < 1e-3 * kk[(v, v)], "variance at {v},{a}: {got} vs {var}");
+            assert!(
+                (got - var).abs() < 1e-3 * kk[(v, v)],
+                "variance at {v},{a}: {got} vs {var}"
+            );
         }
     }
 }
@@ -125,7 +212,11 @@ fn posterior_matches_dense_gp_regression() {
 fn asymmetry(u: &[f64], mirror: &[usize]) -> f64 {
     let mut s = 0.0;
     for (v, &m) in mirror.iter().enumerate() {
-        let d = [u[3 * m] + u[3 * v], u[3 * m + 1] - u[3 * v + 1], u[3 * m + 2] - u[3 * v + 2]];
+        let d = [
+            u[3 * m] + u[3 * v],
+            u[3 * m + 1] - u[3 * v + 1],
+            u[3 * m + 2] - u[3 * v + 2],
+        ];
         s += (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
     }
     s / mirror.len() as f64
@@ -157,7 +248,10 @@ fn symmetric_kernel_samples_are_mirror_symmetric() {
         a_anti += asymmetry(&w, &mirror);
     }
     assert!(a_anti > 0.0);
-    assert!(a_sym < 0.05 * a_anti, "symmetric samples' asymmetry {a_sym} vs antisymmetric {a_anti}");
+    assert!(
+        a_sym < 0.05 * a_anti,
+        "symmetric samples' asymmetry {a_sym} vs antisymmetric {a_anti}"
+    );
 }
 
 /// Energy of a field's second differences along grid rows around vertex `c` (fine-scale content).
@@ -180,7 +274,11 @@ fn spatially_varying_samples_are_finer_around_the_eyes_than_on_the_cheeks() {
     let n = 41;
     let mesh = common::symmetric_grid(n, 80.0); // 4 mm spacing
     let eye = mesh.positions[30 * n + 28];
-    let region = Region { name: "eye".into(), balls: vec![(eye, 10.0)], falloff: 20.0 };
+    let region = Region {
+        name: "eye".into(),
+        balls: vec![(eye, 10.0)],
+        falloff: 20.0,
+    };
     let k = 64.0 * Kernel::bspline(-5) + Kernel::weighted(region, 4.0 * Kernel::bspline(-2));
     let (gp, _) = build(&k, &mesh, 600);
     let mut rng = rand::rngs::StdRng::seed_from_u64(9);
@@ -190,7 +288,10 @@ fn spatially_varying_samples_are_finer_around_the_eyes_than_on_the_cheeks() {
         at_eye += roughness(&u, n, 28, 30, 3);
         at_cheek += roughness(&u, n, 8, 10, 3);
     }
-    assert!(at_eye > 10.0 * at_cheek, "fine-scale energy: eye {at_eye}, cheek {at_cheek}");
+    assert!(
+        at_eye > 10.0 * at_cheek,
+        "fine-scale energy: eye {at_eye}, cheek {at_cheek}"
+    );
 }
 
 #[test]
@@ -203,7 +304,8 @@ fn coefficients_invert_instance_and_logpdf_is_standard_normal() {
         assert!((a - b).abs() < 1e-4);
     }
     let lp = gp.logpdf(&alpha);
-    let want = -0.5 * alpha.iter().map(|a| a * a).sum::<f64>() - 10.0 * (2.0 * std::f64::consts::PI).ln();
+    let want =
+        -0.5 * alpha.iter().map(|a| a * a).sum::<f64>() - 10.0 * (2.0 * std::f64::consts::PI).ln();
     assert!((lp - want).abs() < 1e-12);
 }
 
@@ -217,6 +319,11 @@ fn nystrom_approaches_the_pivoted_cholesky_spectrum() {
     assert!(rep.captured_fraction > 0.99, "{}", rep.captured_fraction);
     for i in 0..15 {
         let rel = (ny.variance[i] - pc.variance[i]).abs() / pc.variance[i];
-        assert!(rel < 1e-2, "eigenvalue {i}: {} vs {}", ny.variance[i], pc.variance[i]);
+        assert!(
+            rel < 1e-2,
+            "eigenvalue {i}: {} vs {}",
+            ny.variance[i],
+            pc.variance[i]
+        );
     }
 }

@@ -12,13 +12,19 @@ fn gpu_available() -> bool {
         eprintln!("FACEMORPH_BACKEND=cpu: skipping GPU comparison");
         return false;
     }
-    assert!(facemorph::gpu::context().is_some(), "no usable GPU device: install lavapipe (mesa-vulkan-drivers >= 25)");
+    assert!(
+        facemorph::gpu::context().is_some(),
+        "no usable GPU device: install lavapipe (mesa-vulkan-drivers >= 25)"
+    );
     true
 }
 
 /// Points rounded to f32 so both sides start from identical inputs.
 fn points(n: usize) -> Vec<[f64; 3]> {
-    common::box_points(n, 7).into_iter().map(|p| p.map(|v| v as f32 as f64)).collect()
+    common::box_points(n, 7)
+        .into_iter()
+        .map(|p| p.map(|v| v as f32 as f64))
+        .collect()
 }
 
 fn compare(kernel: &Kernel, name: &str) {
@@ -38,17 +44,27 @@ fn compare(kernel: &Kernel, name: &str) {
         let err = (a - b).abs() / b.abs().max(1e-2 * scale);
         worst = worst.max(err);
     }
-    assert!(worst < 1e-5, "{name}: GPU differs from the CPU twin by {worst:e} (relative)");
+    assert!(
+        worst < 1e-5,
+        "{name}: GPU differs from the CPU twin by {worst:e} (relative)"
+    );
     // A block away from row 0 goes through the same tiling path.
     let g2 = gpu.block(100, 50, &cols[..3]).unwrap();
     let c2 = cpu.block(100, 50, &cols[..3]).unwrap();
     for (a, b) in g2.iter().zip(&c2) {
-        assert!((a - b).abs() <= 1e-5 * b.abs().max(1e-2 * scale), "{name}: offset block differs");
+        assert!(
+            (a - b).abs() <= 1e-5 * b.abs().max(1e-2 * scale),
+            "{name}: offset block differs"
+        );
     }
 }
 
 fn eye_region() -> Region {
-    Region { name: "eye".into(), balls: vec![([30.0, 40.0, 60.0], 10.0), ([-30.0, 40.0, 60.0], 10.0)], falloff: 40.0 }
+    Region {
+        name: "eye".into(),
+        balls: vec![([30.0, 40.0, 60.0], 10.0), ([-30.0, 40.0, 60.0], 10.0)],
+        falloff: 40.0,
+    }
 }
 
 #[test]
@@ -70,7 +86,8 @@ fn bspline_every_level() {
 #[test]
 fn spatially_varying() {
     if gpu_available() {
-        let k = Kernel::weighted(eye_region(), 10.0 * Kernel::bspline(-3)) + 64.0 * Kernel::bspline(-5);
+        let k =
+            Kernel::weighted(eye_region(), 10.0 * Kernel::bspline(-3)) + 64.0 * Kernel::bspline(-5);
         compare(&k, "spatially varying");
     }
 }
@@ -78,9 +95,16 @@ fn spatially_varying() {
 #[test]
 fn symmetric_axis_and_oblique_plane() {
     if gpu_available() {
-        compare(&Kernel::symmetric_x(Kernel::gaussian(20.0, 3.0)), "symmetric x");
+        compare(
+            &Kernel::symmetric_x(Kernel::gaussian(20.0, 3.0)),
+            "symmetric x",
+        );
         let n = [0.6, 0.0, 0.8];
-        let k = Kernel::Symmetric { normal: n, offset: 5.0, inner: Box::new(Kernel::bspline(-4)) };
+        let k = Kernel::Symmetric {
+            normal: n,
+            offset: 5.0,
+            inner: Box::new(Kernel::bspline(-4)),
+        };
         compare(&k, "symmetric oblique");
     }
 }
@@ -90,9 +114,21 @@ fn sample_covariance() {
     if gpu_available() {
         let pts = points(300);
         let fields: Vec<Vec<f64>> = (0..5)
-            .map(|f| pts.iter().flat_map(|p| [(p[0] * 0.03 + f as f64).sin(), p[1] * 0.01 * f as f64, (p[2] * 0.05).cos() - f as f64]).collect())
+            .map(|f| {
+                pts.iter()
+                    .flat_map(|p| {
+                        [
+                            (p[0] * 0.03 + f as f64).sin(),
+                            p[1] * 0.01 * f as f64,
+                            (p[2] * 0.05).cos() - f as f64,
+                        ]
+                    })
+                    .collect()
+            })
             .collect();
-        let k = Kernel::SampleCovariance(std::sync::Arc::new(SampleFields::from_fields(&fields).unwrap()));
+        let k = Kernel::SampleCovariance(std::sync::Arc::new(
+            SampleFields::from_fields(&fields).unwrap(),
+        ));
         compare(&k, "sample covariance");
     }
 }
@@ -100,7 +136,8 @@ fn sample_covariance() {
 #[test]
 fn sums_products_and_scaling() {
     if gpu_available() {
-        let k = 0.5 * (Kernel::gaussian(40.0, 2.0) * Kernel::gaussian(80.0, 1.0)) + Kernel::bspline(-4);
+        let k =
+            0.5 * (Kernel::gaussian(40.0, 2.0) * Kernel::gaussian(80.0, 1.0)) + Kernel::bspline(-4);
         compare(&k, "algebra");
     }
 }
@@ -122,6 +159,11 @@ fn driver_does_not_truncate_loops() {
     if gpu_available() {
         let ctx = facemorph::gpu::context().unwrap();
         let n = 300_000;
-        assert_eq!(facemorph::gpu::probe::loop_count(ctx, n).unwrap(), n, "driver {} truncates shader loops", ctx.describe());
+        assert_eq!(
+            facemorph::gpu::probe::loop_count(ctx, n).unwrap(),
+            n,
+            "driver {} truncates shader loops",
+            ctx.describe()
+        );
     }
 }

@@ -44,7 +44,10 @@ impl Factor {
 
     /// trace(L·Lᵀ): the variance the factor captures.
     pub fn captured(&self) -> f64 {
-        self.cols.iter().map(|c| c.data.iter().map(|v| v * v).sum::<f64>()).sum()
+        self.cols
+            .iter()
+            .map(|c| c.data.iter().map(|v| v * v).sum::<f64>())
+            .sum()
     }
 
     /// Eigen-decompose L·Lᵀ, keeping eigenvalues above `rel_tol` times the largest. Consumes the
@@ -78,7 +81,11 @@ impl Factor {
                 let lam = s[k];
                 if lam > 0.0 {
                     let inv = 1.0 / lam.sqrt();
-                    pairs.push((lam, comp, phi.col_as_slice(k).iter().map(|x| x * inv).collect()));
+                    pairs.push((
+                        lam,
+                        comp,
+                        phi.col_as_slice(k).iter().map(|x| x * inv).collect(),
+                    ));
                 }
             }
         }

@@ -49,7 +49,11 @@ impl LowRankGp {
         progress: impl FnMut(&pivoted_cholesky::Progress),
     ) -> Result<(Self, BuildReport)> {
         let km = KernelMatrix::new(kernel, &vertex_points(&reference.positions), backend)?;
-        let diag_total: f64 = km.diagonal().iter().map(|m| m[0][0] + m[1][1] + m[2][2]).sum();
+        let diag_total: f64 = km
+            .diagonal()
+            .iter()
+            .map(|m| m[0][0] + m[1][1] + m[2][2])
+            .sum();
         let factor = pivoted_cholesky::pivoted_cholesky(&km, stop, progress)?;
         let eig = factor.into_eigen(1e-12);
         Self::from_eigen(reference, eig, diag_total, km.backend_name())
@@ -65,16 +69,30 @@ impl LowRankGp {
         rng: &mut impl Rng,
     ) -> Result<(Self, BuildReport)> {
         let km = KernelMatrix::new(kernel, &vertex_points(&reference.positions), backend)?;
-        let diag_total: f64 = km.diagonal().iter().map(|m| m[0][0] + m[1][1] + m[2][2]).sum();
+        let diag_total: f64 = km
+            .diagonal()
+            .iter()
+            .map(|m| m[0][0] + m[1][1] + m[2][2])
+            .sum();
         let factor = nystrom::nystrom(&km, inducing, rng)?;
-        let (mut gp, mut report) = Self::from_eigen(reference, factor.into_eigen(1e-12), diag_total, km.backend_name())?;
+        let (mut gp, mut report) = Self::from_eigen(
+            reference,
+            factor.into_eigen(1e-12),
+            diag_total,
+            km.backend_name(),
+        )?;
         gp.truncate(rank);
         report.rank = gp.rank();
         report.captured_fraction = gp.variance.iter().sum::<f64>() / diag_total;
         Ok((gp, report))
     }
 
-    fn from_eigen(reference: &TriangleMesh, eig: factor::Eigen, total: f64, backend: String) -> Result<(Self, BuildReport)> {
+    fn from_eigen(
+        reference: &TriangleMesh,
+        eig: factor::Eigen,
+        total: f64,
+        backend: String,
+    ) -> Result<(Self, BuildReport)> {
         let captured: f64 = eig.variance.iter().sum();
         let gp = LowRankGp {
             reference: reference.clone(),
@@ -120,28 +138,36 @@ impl LowRankGp {
             )));
         }
         if self.variance.iter().any(|v| !v.is_finite() || *v < 0.0) {
-            return Err(Error::msg("model variances must be finite and non-negative"));
+            return Err(Error::msg(
+                "model variances must be finite and non-negative",
+            ));
         }
         Ok(())
     }
 
     /// u(α) = μ + Σ αᵢ √λᵢ φᵢ.
     pub fn instance(&self, alpha: &[f64]) -> Vec<f64> {
-        let w: Vec<f64> = alpha.iter().zip(&self.variance).map(|(a, l)| a * l.sqrt()).collect();
+        let w: Vec<f64> = alpha
+            .iter()
+            .zip(&self.variance)
+            .map(|(a, l)| a * l.sqrt())
+            .collect();
         let n3 = self.dim();
         let mut out = self.mean.clone();
-        out.par_chunks_mut(4096).enumerate().for_each(|(ci, chunk)| {
-            let r0 = ci * 4096;
-            for (k, wk) in w.iter().enumerate() {
-                if *wk == 0.0 {
-                    continue;
+        out.par_chunks_mut(4096)
+            .enumerate()
+            .for_each(|(ci, chunk)| {
+                let r0 = ci * 4096;
+                for (k, wk) in w.iter().enumerate() {
+                    if *wk == 0.0 {
+                        continue;
+                    }
+                    let col = &self.basis[k * n3 + r0..k * n3 + r0 + chunk.len()];
+                    for (o, p) in chunk.iter_mut().zip(col) {
+                        *o += wk * *p as f64;
+                    }
                 }
-                let col = &self.basis[k * n3 + r0..k * n3 + r0 + chunk.len()];
-                for (o, p) in chunk.iter_mut().zip(col) {
-                    *o += wk * *p as f64;
-                }
-            }
-        });
+            });
         out
     }
 
@@ -157,7 +183,9 @@ impl LowRankGp {
     }
 
     pub fn sample(&self, rng: &mut impl Rng) -> Vec<f64> {
-        let alpha: Vec<f64> = (0..self.rank()).map(|_| rng.sample(StandardNormal)).collect();
+        let alpha: Vec<f64> = (0..self.rank())
+            .map(|_| rng.sample(StandardNormal))
+            .collect();
         self.instance(&alpha)
     }
 

@@ -24,8 +24,15 @@ pub fn nystrom(km: &KernelMatrix, m: usize, rng: &mut impl Rng) -> Result<Factor
             knm[ci * 16 + j] = block[j * n * 9..(j + 1) * n * 9].to_vec();
         }
     }
-    let groups: Vec<Option<u8>> = if diagonal { vec![Some(0), Some(1), Some(2)] } else { vec![None] };
-    let mut factor = Factor { n_points: n, cols: Vec::new() };
+    let groups: Vec<Option<u8>> = if diagonal {
+        vec![Some(0), Some(1), Some(2)]
+    } else {
+        vec![None]
+    };
+    let mut factor = Factor {
+        n_points: n,
+        cols: Vec::new(),
+    };
     for comp in groups {
         // Rows/cols of this group: (vertex, coordinate) pairs.
         let coords: Vec<usize> = match comp {
@@ -34,7 +41,9 @@ pub fn nystrom(km: &KernelMatrix, m: usize, rng: &mut impl Rng) -> Result<Factor
         };
         let len = n * coords.len();
         let mm = m * coords.len();
-        let entry = |row_v: usize, row_a: usize, col_j: usize, col_b: usize| knm[col_j][row_v * 9 + 3 * row_a + col_b];
+        let entry = |row_v: usize, row_a: usize, col_j: usize, col_b: usize| {
+            knm[col_j][row_v * 9 + 3 * row_a + col_b]
+        };
         let k_nm = Mat::<f64>::from_fn(len, mm, |i, j| {
             let (v, a) = (i / coords.len(), coords[i % coords.len()]);
             let (jj, b) = (j / coords.len(), coords[j % coords.len()]);
@@ -51,10 +60,15 @@ pub fn nystrom(km: &KernelMatrix, m: usize, rng: &mut impl Rng) -> Result<Factor
         let s = evd.S().column_vector();
         let top = (0..mm).map(|k| s[k]).fold(0.0, f64::max);
         let keep: Vec<usize> = (0..mm).filter(|&k| s[k] > 1e-10 * top).collect();
-        let u = Mat::<f64>::from_fn(mm, keep.len(), |i, j| evd.U()[(i, keep[j])] / s[keep[j]].sqrt());
+        let u = Mat::<f64>::from_fn(mm, keep.len(), |i, j| {
+            evd.U()[(i, keep[j])] / s[keep[j]].sqrt()
+        });
         let l = &k_nm * &u;
         for j in 0..keep.len() {
-            factor.cols.push(Column { comp, data: l.col_as_slice(j).to_vec() });
+            factor.cols.push(Column {
+                comp,
+                data: l.col_as_slice(j).to_vec(),
+            });
         }
     }
     Ok(factor)

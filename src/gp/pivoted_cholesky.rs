@@ -23,22 +23,37 @@ pub struct Progress {
 
 const CHUNK: usize = 2048;
 
-pub fn pivoted_cholesky(km: &KernelMatrix, stop: Stop, mut progress: impl FnMut(&Progress)) -> Result<Factor> {
+pub fn pivoted_cholesky(
+    km: &KernelMatrix,
+    stop: Stop,
+    mut progress: impl FnMut(&Progress),
+) -> Result<Factor> {
     let n = km.n_points();
     let diagonal_kernel = km.kernel().is_diagonal();
     let diag = km.diagonal();
     let mut d: Vec<f64> = (0..3 * n).map(|p| diag[p / 3][p % 3][p % 3]).collect();
     if let Some(p) = d.iter().position(|v| !v.is_finite() || *v < 0.0) {
-        crate::bail!("the kernel's variance at vertex {} is {} (not positive definite)", p / 3, d[p]);
+        crate::bail!(
+            "the kernel's variance at vertex {} is {} (not positive definite)",
+            p / 3,
+            d[p]
+        );
     }
     let total: f64 = d.iter().sum();
-    let mut factor = Factor { n_points: n, cols: Vec::new() };
+    let mut factor = Factor {
+        n_points: n,
+        cols: Vec::new(),
+    };
     let mut captured = 0.0;
     // Kernel blocks of recent pivot points: a point often becomes a pivot for several coordinates.
     let mut cache: HashMap<usize, Vec<f64>> = HashMap::new();
     let max_rank = stop.max_rank.min(3 * n);
     while factor.rank() < max_rank && captured < stop.variance * total {
-        let (p, &dp) = d.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).expect("non-empty");
+        let (p, &dp) = d
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .expect("non-empty");
         if dp <= 1e-12 * total / (3 * n) as f64 {
             break; // the kernel's numerical rank is exhausted
         }
@@ -53,7 +68,9 @@ pub fn pivoted_cholesky(km: &KernelMatrix, stop: Stop, mut progress: impl FnMut(
         let comp = diagonal_kernel.then_some(a as u8);
         let mut col: Vec<f64> = match comp {
             Some(_) => (0..n).map(|r| block[r * 9 + 4 * a]).collect(),
-            None => (0..3 * n).map(|q| block[(q / 3) * 9 + 3 * (q % 3) + a]).collect(),
+            None => (0..3 * n)
+                .map(|q| block[(q / 3) * 9 + 3 * (q % 3) + a])
+                .collect(),
         };
         // col -= Σ_m L_m · L_m[p], over the earlier columns that can be non-zero here.
         let prev: Vec<(&Column, f64)> = factor
@@ -64,28 +81,30 @@ pub fn pivoted_cholesky(km: &KernelMatrix, stop: Stop, mut progress: impl FnMut(
             .filter(|(_, w)| *w != 0.0)
             .collect();
         let inv = 1.0 / dp.sqrt();
-        col.par_chunks_mut(CHUNK).enumerate().for_each(|(ci, chunk)| {
-            let r0 = ci * CHUNK;
-            for (c, w) in &prev {
-                match (comp, c.comp) {
-                    (Some(_), _) | (None, None) => {
-                        for (x, l) in chunk.iter_mut().zip(&c.data[r0..]) {
-                            *x -= w * l;
+        col.par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(ci, chunk)| {
+                let r0 = ci * CHUNK;
+                for (c, w) in &prev {
+                    match (comp, c.comp) {
+                        (Some(_), _) | (None, None) => {
+                            for (x, l) in chunk.iter_mut().zip(&c.data[r0..]) {
+                                *x -= w * l;
+                            }
                         }
-                    }
-                    (None, Some(cc)) => {
-                        for (q, x) in chunk.iter_mut().enumerate() {
-                            if (r0 + q) % 3 == cc as usize {
-                                *x -= w * c.data[(r0 + q) / 3];
+                        (None, Some(cc)) => {
+                            for (q, x) in chunk.iter_mut().enumerate() {
+                                if (r0 + q) % 3 == cc as usize {
+                                    *x -= w * c.data[(r0 + q) / 3];
+                                }
                             }
                         }
                     }
                 }
-            }
-            for x in chunk.iter_mut() {
-                *x *= inv;
-            }
-        });
+                for x in chunk.iter_mut() {
+                    *x *= inv;
+                }
+            });
         match comp {
             Some(c) => {
                 for (r, v) in col.iter().enumerate() {
@@ -103,7 +122,11 @@ pub fn pivoted_cholesky(km: &KernelMatrix, stop: Stop, mut progress: impl FnMut(
         // trace(K − L·Lᵀ) is the variance still missing.
         captured = total - d.iter().sum::<f64>();
         factor.cols.push(Column { comp, data: col });
-        progress(&Progress { rank: factor.rank(), captured, total });
+        progress(&Progress {
+            rank: factor.rank(),
+            captured,
+            total,
+        });
     }
     if factor.rank() == 0 {
         crate::bail!("the kernel has no variance on this mesh");

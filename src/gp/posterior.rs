@@ -38,7 +38,8 @@ impl LowRankGp {
                     let row = 3 * v as usize + a;
                     mu[3 * l + a] += w * self.mean[row];
                     for k in 0..r {
-                        q[(3 * l + a, k)] += w * self.basis[k * n3 + row] as f64 * self.variance[k].sqrt();
+                        q[(3 * l + a, k)] +=
+                            w * self.basis[k * n3 + row] as f64 * self.variance[k].sqrt();
                     }
                 }
             }
@@ -55,7 +56,11 @@ impl LowRankGp {
             if o.at.iter().any(|(v, _)| *v as usize >= self.n_points()) {
                 crate::bail!("observation {l} refers to a vertex outside the model");
             }
-            if o.value.iter().chain(o.noise.iter().flatten()).any(|v| !v.is_finite()) {
+            if o.value
+                .iter()
+                .chain(o.noise.iter().flatten())
+                .any(|v| !v.is_finite())
+            {
                 crate::bail!("observation {l} has a non-finite value or noise");
             }
         }

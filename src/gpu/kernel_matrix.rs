@@ -44,15 +44,24 @@ pub struct KernelMatrix {
 /// The full WGSL source for a kernel.
 pub fn shader_source(k: &Kernel) -> String {
     let g = wgsl::generate(k);
-    format!("{}\n{}", TEMPLATE.replace("kernel_root(", &format!("{}(", g.root)), g.source)
+    format!(
+        "{}\n{}",
+        TEMPLATE.replace("kernel_root(", &format!("{}(", g.root)),
+        g.source
+    )
 }
 
 impl KernelMatrix {
     pub fn new(kernel: &Kernel, points: &[Point], backend: Backend) -> Result<Self> {
         kernel.validate()?;
         if let Some(nv) = kernel.n_vertices() {
-            if points.iter().any(|p| p.vertex.is_some_and(|v| v as usize >= nv)) {
-                crate::bail!("the kernel's deformation fields have {nv} vertices, fewer than the mesh");
+            if points
+                .iter()
+                .any(|p| p.vertex.is_some_and(|v| v as usize >= nv))
+            {
+                crate::bail!(
+                    "the kernel's deformation fields have {nv} vertices, fewer than the mesh"
+                );
             }
         }
         if wgsl::count_sample_covariances(kernel) > 1 {
@@ -63,7 +72,9 @@ impl KernelMatrix {
         let ctx = match backend {
             Backend::Cpu => None,
             Backend::Auto => super::context(),
-            Backend::Gpu => Some(super::context().ok_or_else(|| Error::msg("no usable GPU device (FACEMORPH_BACKEND=cpu, or no Vulkan driver)"))?),
+            Backend::Gpu => Some(super::context().ok_or_else(|| {
+                Error::msg("no usable GPU device (FACEMORPH_BACKEND=cpu, or no Vulkan driver)")
+            })?),
         };
         let device = match ctx {
             None => None,
@@ -71,13 +82,28 @@ impl KernelMatrix {
                 let f32s: Vec<f32> = feats.iter().map(|&v| v as f32).collect();
                 Some(Device {
                     ctx,
-                    pipeline: ctx.pipeline(&shader_source(kernel), &[Binding::Uniform, Binding::Read, Binding::Read, Binding::Read, Binding::ReadWrite])?,
+                    pipeline: ctx.pipeline(
+                        &shader_source(kernel),
+                        &[
+                            Binding::Uniform,
+                            Binding::Read,
+                            Binding::Read,
+                            Binding::Read,
+                            Binding::ReadWrite,
+                        ],
+                    )?,
                     feats: ctx.storage(&f32s)?,
                     fields: ctx.storage(&wgsl::fields_data(kernel))?,
                 })
             }
         };
-        Ok(KernelMatrix { kernel: kernel.clone(), n: points.len(), feat_len, feats, device })
+        Ok(KernelMatrix {
+            kernel: kernel.clone(),
+            n: points.len(),
+            feat_len,
+            feats,
+            device,
+        })
     }
 
     pub fn n_points(&self) -> usize {
@@ -102,7 +128,10 @@ impl KernelMatrix {
 
     /// k(xᵢ, xᵢ) for every point (cheap: evaluated on the CPU).
     pub fn diagonal(&self) -> Vec<M3> {
-        (0..self.n).into_par_iter().map(|i| self.kernel.eval(self.feat(i), self.feat(i))).collect()
+        (0..self.n)
+            .into_par_iter()
+            .map(|i| self.kernel.eval(self.feat(i), self.feat(i)))
+            .collect()
     }
 
     /// K[row0..row0+n_rows, cols] as `out[(c * n_rows + r) * 9 + 3a + b]`.
@@ -111,7 +140,14 @@ impl KernelMatrix {
             crate::bail!("kernel block out of range");
         }
         match &self.device {
-            None => Ok(block_cpu(&self.kernel, &self.feats, self.feat_len, row0, n_rows, cols)),
+            None => Ok(block_cpu(
+                &self.kernel,
+                &self.feats,
+                self.feat_len,
+                row0,
+                n_rows,
+                cols,
+            )),
             Some(d) => self.block_gpu(d, row0, n_rows, cols),
         }
     }
@@ -122,8 +158,12 @@ impl KernelMatrix {
         let per_row = 36 * cols.len().max(1) as u64;
         let grid = d.ctx.limits.max_compute_workgroups_per_dimension as usize * 64;
         let max_rows = ((d.ctx.max_binding() / per_row) as usize).min(grid);
-        if max_rows == 0 || cols.len() > d.ctx.limits.max_compute_workgroups_per_dimension as usize {
-            crate::bail!("kernel block with {} columns is too wide for one dispatch", cols.len());
+        if max_rows == 0 || cols.len() > d.ctx.limits.max_compute_workgroups_per_dimension as usize
+        {
+            crate::bail!(
+                "kernel block with {} columns is too wide for one dispatch",
+                cols.len()
+            );
         }
         let col_buf = d.ctx.storage(cols)?;
         for (r0, nr) in super::chunks(n_rows, max_rows) {
@@ -156,13 +196,23 @@ impl KernelMatrix {
 }
 
 /// CPU twin of the kernel-matrix shader: same features, same layout, f64 arithmetic.
-pub fn block_cpu(k: &Kernel, feats: &[f64], feat_len: usize, row0: usize, n_rows: usize, cols: &[u32]) -> Vec<f64> {
+pub fn block_cpu(
+    k: &Kernel,
+    feats: &[f64],
+    feat_len: usize,
+    row0: usize,
+    n_rows: usize,
+    cols: &[u32],
+) -> Vec<f64> {
     let mut out = vec![0.0; n_rows * cols.len() * 9];
     out.par_chunks_mut(9).enumerate().for_each(|(idx, o)| {
         let (c, r) = (idx / n_rows, idx % n_rows);
         let i = row0 + r;
         let j = cols[c] as usize;
-        let m = k.eval(&feats[i * feat_len..(i + 1) * feat_len], &feats[j * feat_len..(j + 1) * feat_len]);
+        let m = k.eval(
+            &feats[i * feat_len..(i + 1) * feat_len],
+            &feats[j * feat_len..(j + 1) * feat_len],
+        );
         for a in 0..3 {
             for b in 0..3 {
                 o[3 * a + b] = m[a][b];

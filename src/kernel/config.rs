@@ -78,7 +78,8 @@ impl PriorConfig {
     }
 
     pub fn parse(text: &str) -> Result<Self> {
-        let c: PriorConfig = toml::from_str(text).map_err(|e| Error::msg(e.message().to_string()))?;
+        let c: PriorConfig =
+            toml::from_str(text).map_err(|e| Error::msg(e.message().to_string()))?;
         if c.terms.is_empty() {
             crate::bail!("the prior has no [[term]]");
         }
@@ -100,12 +101,16 @@ impl PriorConfig {
                 Term::Gaussian { sigma, scale, .. } => Kernel::gaussian(sigma, scale),
                 Term::Bspline { level, scale, .. } => {
                     if !(scale.is_finite() && scale > 0.0) {
-                        crate::bail!("term {} (b-spline level {level}): scale must be positive, got {scale}", i + 1);
+                        crate::bail!(
+                            "term {} (b-spline level {level}): scale must be positive, got {scale}",
+                            i + 1
+                        );
                     }
                     scale * Kernel::bspline(level)
                 }
             };
-            base.validate().map_err(|e| Error::msg(format!("term {}: {e}", i + 1)))?;
+            base.validate()
+                .map_err(|e| Error::msg(format!("term {}: {e}", i + 1)))?;
             let names = t.regions();
             let k = if names.is_empty() {
                 base
@@ -114,7 +119,11 @@ impl PriorConfig {
             };
             sum.push(k);
         }
-        let k = if sum.len() == 1 { sum.pop().expect("one term") } else { Kernel::Sum(sum) };
+        let k = if sum.len() == 1 {
+            sum.pop().expect("one term")
+        } else {
+            Kernel::Sum(sum)
+        };
         let k = match &self.symmetry {
             None => k,
             Some(s) => {
@@ -126,7 +135,11 @@ impl PriorConfig {
                     crate::bail!("symmetry normal {:?} has no direction", s.normal);
                 }
                 let normal = s.normal.map(|v| v / len);
-                let sym = Kernel::Symmetric { normal, offset: s.offset / len, inner: Box::new(k.clone()) };
+                let sym = Kernel::Symmetric {
+                    normal,
+                    offset: s.offset / len,
+                    inner: Box::new(k.clone()),
+                };
                 match s.weight {
                     w if w == 1.0 => sym,
                     w if w == 0.0 => k,
@@ -152,7 +165,9 @@ impl PriorConfig {
             }
             for id in &rule.landmarks {
                 let Some(l) = crate::landmarks::find(lms, id) else {
-                    crate::bail!("region '{name}' needs landmark '{id}', which the reference landmarks lack");
+                    crate::bail!(
+                        "region '{name}' needs landmark '{id}', which the reference landmarks lack"
+                    );
                 };
                 balls.push((l.point, rule.radius));
             }
@@ -160,7 +175,11 @@ impl PriorConfig {
         if !(self.region_falloff.is_finite() && self.region_falloff > 0.0) {
             crate::bail!("region_falloff must be positive");
         }
-        Ok(Region { name: names.join("+"), balls, falloff: self.region_falloff })
+        Ok(Region {
+            name: names.join("+"),
+            balls,
+            falloff: self.region_falloff,
+        })
     }
 }
 

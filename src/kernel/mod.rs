@@ -21,9 +21,14 @@ pub type M3 = [[f64; 3]; 3];
 #[derive(Clone, Debug, PartialEq)]
 pub enum Kernel {
     /// scalismo's `GaussianKernel3D(σ, s)` times I: s²·exp(−r²/σ²).
-    Gaussian { sigma: f64, scale: f64 },
+    Gaussian {
+        sigma: f64,
+        scale: f64,
+    },
     /// scalismo's `BSplineKernel3D(3, level)` times I (knot spacing 2^−level; no level factor).
-    BSpline { level: i32 },
+    BSpline {
+        level: i32,
+    },
     Scaled(f64, Box<Kernel>),
     Sum(Vec<Kernel>),
     /// Entry-wise (Hadamard) product, positive definite by Schur's theorem.
@@ -31,7 +36,11 @@ pub enum Kernel {
     /// w(x)·w(y)·k(x, y) with w a smooth region indicator (eq. 13).
     Weighted(Arc<Region>, Box<Kernel>),
     /// k(x, y) + R·k(x, ȳ), with ȳ and R the reflection about the plane n·p = offset (eq. 14–15).
-    Symmetric { normal: [f64; 3], offset: f64, inner: Box<Kernel> },
+    Symmetric {
+        normal: [f64; 3],
+        offset: f64,
+        inner: Box<Kernel>,
+    },
     /// Sample covariance of deformation fields on the mesh vertices (eq. 16–17).
     SampleCovariance(Arc<SampleFields>),
 }
@@ -50,14 +59,18 @@ impl SampleFields {
     pub fn from_fields(fields: &[Vec<f64>]) -> Result<Self> {
         let n = fields.len();
         if n < 2 {
-            return Err(Error::msg("a sample-covariance kernel needs at least two deformation fields"));
+            return Err(Error::msg(
+                "a sample-covariance kernel needs at least two deformation fields",
+            ));
         }
         let len = fields[0].len();
         if len % 3 != 0 || fields.iter().any(|f| f.len() != len) {
             return Err(Error::msg("deformation fields must all have 3·N entries"));
         }
         if fields.iter().flatten().any(|v| !v.is_finite()) {
-            return Err(Error::msg("deformation fields contain NaN or infinite values"));
+            return Err(Error::msg(
+                "deformation fields contain NaN or infinite values",
+            ));
         }
         let mut mean = vec![0.0; len];
         for f in fields {
@@ -70,12 +83,20 @@ impl SampleFields {
             .iter()
             .flat_map(|f| f.iter().zip(&mean).map(move |(v, m)| ((v - m) * s) as f32))
             .collect();
-        Ok(SampleFields { n_fields: n, n_vertices: len / 3, data })
+        Ok(SampleFields {
+            n_fields: n,
+            n_vertices: len / 3,
+            data,
+        })
     }
 
     fn at(&self, i: usize, v: usize) -> [f64; 3] {
         let o = (i * self.n_vertices + v) * 3;
-        [self.data[o] as f64, self.data[o + 1] as f64, self.data[o + 2] as f64]
+        [
+            self.data[o] as f64,
+            self.data[o + 1] as f64,
+            self.data[o + 2] as f64,
+        ]
     }
 }
 
@@ -126,7 +147,11 @@ pub(crate) fn reflection(n: [f64; 3]) -> M3 {
 
 fn mirror(p: [f64; 3], n: [f64; 3], offset: f64) -> [f64; 3] {
     let d = p[0] * n[0] + p[1] * n[1] + p[2] * n[2] - offset;
-    [p[0] - 2.0 * d * n[0], p[1] - 2.0 * d * n[1], p[2] - 2.0 * d * n[2]]
+    [
+        p[0] - 2.0 * d * n[0],
+        p[1] - 2.0 * d * n[1],
+        p[2] - 2.0 * d * n[2],
+    ]
 }
 
 fn diag(v: f64) -> M3 {
@@ -145,7 +170,11 @@ impl Kernel {
     }
     /// Mirror symmetry about x = 0, the paper's diag(−1, 1, 1).
     pub fn symmetric_x(k: Kernel) -> Kernel {
-        Kernel::Symmetric { normal: [1.0, 0.0, 0.0], offset: 0.0, inner: Box::new(k) }
+        Kernel::Symmetric {
+            normal: [1.0, 0.0, 0.0],
+            offset: 0.0,
+            inner: Box::new(k),
+        }
     }
 
     /// Reject kernels that are not positive definite by construction, or cannot be evaluated.
@@ -182,15 +211,26 @@ impl Kernel {
                 if !(r.falloff.is_finite() && r.falloff > 0.0) {
                     return bad(format!("region '{}' needs a positive fall-off", r.name));
                 }
-                if r.balls.iter().any(|(c, rad)| !(c.iter().all(|v| v.is_finite()) && rad.is_finite() && *rad >= 0.0)) {
-                    return bad(format!("region '{}' has a non-finite centre or a negative radius", r.name));
+                if r.balls.iter().any(|(c, rad)| {
+                    !(c.iter().all(|v| v.is_finite()) && rad.is_finite() && *rad >= 0.0)
+                }) {
+                    return bad(format!(
+                        "region '{}' has a non-finite centre or a negative radius",
+                        r.name
+                    ));
                 }
                 k.validate()?;
             }
-            Kernel::Symmetric { normal, offset, inner } => {
+            Kernel::Symmetric {
+                normal,
+                offset,
+                inner,
+            } => {
                 let len = (normal[0].powi(2) + normal[1].powi(2) + normal[2].powi(2)).sqrt();
                 if !((len - 1.0).abs() < 1e-9 && offset.is_finite()) {
-                    return bad(format!("symmetry plane normal must have unit length, got {normal:?}"));
+                    return bad(format!(
+                        "symmetry plane normal must have unit length, got {normal:?}"
+                    ));
                 }
                 if inner.needs_vertex() {
                     return bad("a symmetric kernel cannot contain a sample-covariance kernel: the mirrored point is no vertex".into());
@@ -278,9 +318,19 @@ impl Kernel {
                 out.push(r.weight(x.p));
                 k.features(x, out);
             }
-            Kernel::Symmetric { normal, offset, inner } => {
+            Kernel::Symmetric {
+                normal,
+                offset,
+                inner,
+            } => {
                 inner.features(x, out);
-                inner.features(Point { p: mirror(x.p, *normal, *offset), vertex: None }, out);
+                inner.features(
+                    Point {
+                        p: mirror(x.p, *normal, *offset),
+                        vertex: None,
+                    },
+                    out,
+                );
             }
             Kernel::SampleCovariance(_) => out.push(x.vertex.map_or(-1.0, |v| v as f64)),
         }
@@ -290,7 +340,8 @@ impl Kernel {
     pub fn eval(&self, fx: &[f64], fy: &[f64]) -> M3 {
         match self {
             Kernel::Gaussian { sigma, scale } => {
-                let r2 = (fx[0] - fy[0]).powi(2) + (fx[1] - fy[1]).powi(2) + (fx[2] - fy[2]).powi(2);
+                let r2 =
+                    (fx[0] - fy[0]).powi(2) + (fx[1] - fy[1]).powi(2) + (fx[2] - fy[2]).powi(2);
                 diag(scale * scale * (-r2 / (sigma * sigma)).exp())
             }
             Kernel::BSpline { .. } => {
@@ -315,7 +366,11 @@ impl Kernel {
             }
             Kernel::Product(a, b) => {
                 let n = a.feature_len();
-                zip(a.eval(&fx[..n], &fy[..n]), b.eval(&fx[n..], &fy[n..]), |p, q| p * q)
+                zip(
+                    a.eval(&fx[..n], &fy[..n]),
+                    b.eval(&fx[n..], &fy[n..]),
+                    |p, q| p * q,
+                )
             }
             Kernel::Weighted(_, k) => {
                 let w = fx[0] * fy[0];
@@ -360,10 +415,20 @@ impl Kernel {
             Kernel::Gaussian { sigma, scale } => format!("gaussian(sigma={sigma}, scale={scale})"),
             Kernel::BSpline { level } => format!("bspline3(level={level})"),
             Kernel::Scaled(s, k) => format!("{s}*{}", k.describe()),
-            Kernel::Sum(ks) => format!("({})", ks.iter().map(Kernel::describe).collect::<Vec<_>>().join(" + ")),
+            Kernel::Sum(ks) => format!(
+                "({})",
+                ks.iter()
+                    .map(Kernel::describe)
+                    .collect::<Vec<_>>()
+                    .join(" + ")
+            ),
             Kernel::Product(a, b) => format!("{}∘{}", a.describe(), b.describe()),
             Kernel::Weighted(r, k) => format!("w[{}]·{}", r.name, k.describe()),
-            Kernel::Symmetric { normal, offset, inner } => {
+            Kernel::Symmetric {
+                normal,
+                offset,
+                inner,
+            } => {
                 format!("sym(n={normal:?}, c={offset}; {})", inner.describe())
             }
             Kernel::SampleCovariance(f) => format!("ssm({} fields)", f.n_fields),
@@ -406,5 +471,12 @@ pub fn feature_matrix(k: &Kernel, points: &[Point]) -> Vec<f64> {
 
 /// Vertices as kernel points.
 pub fn vertex_points(positions: &[[f64; 3]]) -> Vec<Point> {
-    positions.iter().enumerate().map(|(i, &p)| Point { p, vertex: Some(i as u32) }).collect()
+    positions
+        .iter()
+        .enumerate()
+        .map(|(i, &p)| Point {
+            p,
+            vertex: Some(i as u32),
+        })
+        .collect()
 }

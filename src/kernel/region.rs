@@ -18,7 +18,8 @@ impl Region {
         self.balls
             .iter()
             .map(|(c, r)| {
-                let d = ((p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2) + (p[2] - c[2]).powi(2)).sqrt();
+                let d =
+                    ((p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2) + (p[2] - c[2]).powi(2)).sqrt();
                 (d - r).max(0.0)
             })
             .fold(f64::INFINITY, f64::min)
@@ -39,7 +40,11 @@ mod tests {
 
     #[test]
     fn weight_is_one_inside_and_decays_outside() {
-        let r = Region { name: "eye".into(), balls: vec![([0.0, 0.0, 0.0], 10.0)], falloff: 40.0 };
+        let r = Region {
+            name: "eye".into(),
+            balls: vec![([0.0, 0.0, 0.0], 10.0)],
+            falloff: 40.0,
+        };
         assert_eq!(r.weight([5.0, 0.0, 0.0]), 1.0);
         let w = r.weight([50.0, 0.0, 0.0]);
         assert!((w - (-1.0f64).exp()).abs() < 1e-15);

@@ -12,9 +12,15 @@ pub struct Generated {
 }
 
 pub fn generate(k: &Kernel) -> Generated {
-    let mut g = Gen { src: String::new(), next: 0 };
+    let mut g = Gen {
+        src: String::new(),
+        next: 0,
+    };
     let root = g.node(k);
-    Generated { source: g.src, root }
+    Generated {
+        source: g.src,
+        root,
+    }
 }
 
 struct Gen {
@@ -34,7 +40,14 @@ fn lit(v: f64) -> String {
 
 fn mat_lit(m: M3) -> String {
     // WGSL matrices are column-major.
-    let col = |c: usize| format!("vec3<f32>({}, {}, {})", lit(m[0][c]), lit(m[1][c]), lit(m[2][c]));
+    let col = |c: usize| {
+        format!(
+            "vec3<f32>({}, {}, {})",
+            lit(m[0][c]),
+            lit(m[1][c]),
+            lit(m[2][c])
+        )
+    };
     format!("mat3x3<f32>({}, {}, {})", col(0), col(1), col(2))
 }
 
@@ -45,7 +58,9 @@ impl Gen {
     }
 
     fn emit(&mut self, name: &str, body: &str) {
-        self.src.push_str(&format!("fn {name}(ox: u32, oy: u32) -> mat3x3<f32> {{\n{body}\n}}\n"));
+        self.src.push_str(&format!(
+            "fn {name}(ox: u32, oy: u32) -> mat3x3<f32> {{\n{body}\n}}\n"
+        ));
     }
 
     fn node(&mut self, k: &Kernel) -> String {
@@ -106,7 +121,11 @@ pub fn fields_data(k: &Kernel) -> Vec<f32> {
         Kernel::Scaled(_, k) | Kernel::Weighted(_, k) => fields_data(k),
         Kernel::Symmetric { inner, .. } => fields_data(inner),
         Kernel::Sum(ks) => {
-            let found: Vec<_> = ks.iter().map(fields_data).filter(|d| !d.is_empty()).collect();
+            let found: Vec<_> = ks
+                .iter()
+                .map(fields_data)
+                .filter(|d| !d.is_empty())
+                .collect();
             found.into_iter().next().unwrap_or_default()
         }
         Kernel::Product(a, b) => {

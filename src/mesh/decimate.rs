@@ -7,7 +7,13 @@ use std::collections::{HashMap, HashSet};
 
 /// Cluster with grid cell `h` (mesh units).
 pub fn cluster(mesh: &TriangleMesh, h: f64) -> TriangleMesh {
-    let cell = |p: &[f64; 3]| [(p[0] / h).floor() as i64, (p[1] / h).floor() as i64, (p[2] / h).floor() as i64];
+    let cell = |p: &[f64; 3]| {
+        [
+            (p[0] / h).floor() as i64,
+            (p[1] / h).floor() as i64,
+            (p[2] / h).floor() as i64,
+        ]
+    };
     let mut cells: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
     for (i, p) in mesh.positions.iter().enumerate() {
         cells.entry(cell(p)).or_default().push(i);
@@ -24,8 +30,15 @@ pub fn cluster(mesh: &TriangleMesh, h: f64) -> TriangleMesh {
                 m[a] += mesh.positions[i][a] / members.len() as f64;
             }
         }
-        let d = |i: usize| (0..3).map(|a| (mesh.positions[i][a] - m[a]).powi(2)).sum::<f64>();
-        let rep = *members.iter().min_by(|&&a, &&b| d(a).total_cmp(&d(b))).expect("non-empty cell");
+        let d = |i: usize| {
+            (0..3)
+                .map(|a| (mesh.positions[i][a] - m[a]).powi(2))
+                .sum::<f64>()
+        };
+        let rep = *members
+            .iter()
+            .min_by(|&&a, &&b| d(a).total_cmp(&d(b)))
+            .expect("non-empty cell");
         for &i in members {
             new_index[i] = positions.len() as u32;
         }
@@ -43,10 +56,18 @@ pub fn cluster(mesh: &TriangleMesh, h: f64) -> TriangleMesh {
         if !seen.insert(key) {
             continue;
         }
-        let (a, b, c) = (positions[n[0] as usize], positions[n[1] as usize], positions[n[2] as usize]);
+        let (a, b, c) = (
+            positions[n[0] as usize],
+            positions[n[1] as usize],
+            positions[n[2] as usize],
+        );
         let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
         let v = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
-        let cr = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]];
+        let cr = [
+            u[1] * v[2] - u[2] * v[1],
+            u[2] * v[0] - u[0] * v[2],
+            u[0] * v[1] - u[1] * v[0],
+        ];
         if cr.iter().any(|x| *x != 0.0) {
             triangles.push(n);
         }
@@ -63,7 +84,11 @@ pub fn cluster(mesh: &TriangleMesh, h: f64) -> TriangleMesh {
             *v = used[*v as usize];
         }
     }
-    TriangleMesh { positions: kept, triangles, colors: None }
+    TriangleMesh {
+        positions: kept,
+        triangles,
+        colors: None,
+    }
 }
 
 /// Decimate to about `target` vertices by bisecting the cell size.

@@ -45,10 +45,22 @@ pub fn grid_mirror(n: usize) -> Vec<usize> {
 
 /// Deterministic pseudo-random points in a face-sized box.
 pub fn box_points(n: usize, seed: u64) -> Vec<[f64; 3]> {
-    let mut s = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    let mut s = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
     let mut next = move || {
-        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((s >> 11) as f64) / ((1u64 << 53) as f64)
     };
-    (0..n).map(|_| [next() * 160.0 - 80.0, next() * 200.0 - 100.0, next() * 100.0]).collect()
+    (0..n)
+        .map(|_| {
+            [
+                next() * 160.0 - 80.0,
+                next() * 200.0 - 100.0,
+                next() * 100.0,
+            ]
+        })
+        .collect()
 }

@@ -1,0 +1,138 @@
+//! `facemorph prior`: build a low-rank GP prior on a reference mesh and save it as statismo HDF5.
+
+use super::files;
+use crate::error::{Error, Result};
+use crate::gp::{pivoted_cholesky::Progress, BuildReport, LowRankGp, Stop};
+use crate::gpu::kernel_matrix::Backend;
+use crate::kernel::config::PriorConfig;
+use crate::landmarks;
+use crate::mesh::TriangleMesh;
+use crate::model::statismo::ModelInfo;
+use indicatif::{ProgressBar, ProgressStyle};
+use rand::SeedableRng;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Method {
+    /// Greedy pivoted Cholesky (exact up to the rank; the default).
+    PivotedCholesky,
+    /// Nyström from random inducing vertices (faster for very smooth kernels).
+    Nystrom,
+}
+
+pub struct Options {
+    pub reference: PathBuf,
+    pub landmarks: Option<PathBuf>,
+    pub config: PathBuf,
+    pub rank: usize,
+    pub variance: Option<f64>,
+    pub method: Method,
+    pub inducing: Option<usize>,
+    pub backend: Backend,
+    pub quiet: bool,
+}
+
+/// Build the prior (no file written); used by the command and the benchmark.
+pub fn build(o: &Options) -> Result<(LowRankGp, BuildReport, String)> {
+    let mesh = TriangleMesh::read(&o.reference)?;
+    let cfg = PriorConfig::read(&o.config)?;
+    let lms = match &o.landmarks {
+        Some(p) => {
+            let l = landmarks::read(p)?;
+            landmarks::check_on_mesh(p, &l, &mesh, 5.0)?;
+            Some(l)
+        }
+        None if cfg.needs_landmarks() => {
+            return Err(Error::file(
+                &o.config,
+                "its regions are placed by landmarks: pass the reference's --landmarks",
+            ));
+        }
+        None => None,
+    };
+    let kernel = cfg
+        .kernel(lms.as_deref())
+        .map_err(|e| e.in_file(&o.config))?;
+    if let Some(v) = o.variance {
+        if !(v > 0.0 && v <= 1.0) {
+            crate::bail!("--variance must be a fraction in (0, 1], got {v}");
+        }
+    }
+    if o.rank == 0 {
+        crate::bail!("--rank must be at least 1");
+    }
+    let stop = Stop {
+        max_rank: o.rank,
+        variance: o.variance.unwrap_or(1.0),
+    };
+    let bar = if o.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(o.rank as u64)
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] rank {pos}/{len} {msg}")
+            .expect("static template")
+            .progress_chars("=> "),
+    );
+    let progress = |p: &Progress| {
+        if p.rank % 10 == 0 {
+            bar.set_position(p.rank as u64);
+            bar.set_message(format!("captured {:.4}%", 100.0 * p.captured / p.total));
+        }
+    };
+    let (gp, report) = match o.method {
+        Method::PivotedCholesky => {
+            LowRankGp::pivoted_cholesky(&kernel, &mesh, stop, o.backend, progress)?
+        }
+        Method::Nystrom => {
+            let mut rng = rand::rngs::StdRng::seed_from_u64(0);
+            let m = o.inducing.unwrap_or(o.rank.div_ceil(3).max(1) * 2);
+            LowRankGp::nystrom(&kernel, &mesh, m, o.rank, o.backend, &mut rng)?
+        }
+    };
+    bar.finish_and_clear();
+    Ok((gp, report, kernel.describe()))
+}
+
+pub fn run(o: &Options, out: &Path) -> Result<()> {
+    let t = Instant::now();
+    let (gp, report, kernel) = build(o)?;
+    let secs = t.elapsed().as_secs_f64();
+    let config_text = std::fs::read_to_string(&o.config).unwrap_or_default();
+    let info = ModelInfo {
+        build_time: files::now(),
+        builder_name: format!(
+            "facemorph {} prior ({:?})",
+            env!("CARGO_PKG_VERSION"),
+            o.method
+        ),
+        parameters: vec![
+            ("kernel".into(), kernel),
+            ("config".into(), config_text),
+            ("reference".into(), o.reference.display().to_string()),
+            (
+                "captured_variance".into(),
+                format!("{}", report.captured_fraction),
+            ),
+            (
+                "total_variance".into(),
+                format!("{}", report.total_variance),
+            ),
+        ],
+    };
+    let n_points = gp.n_points();
+    files::write_gp(out, gp, info)?;
+    println!(
+        "prior: {} vertices, rank {}, captured variance {:.4}% of {:.4e} mm², {:.1} s on the {}; wrote {}",
+        n_points,
+        report.rank,
+        100.0 * report.captured_fraction,
+        report.total_variance,
+        secs,
+        report.backend,
+        out.display()
+    );
+    Ok(())
+}

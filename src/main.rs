@@ -1,0 +1,228 @@
+//! `facemorph`: Gaussian-process morphable face models from the command line.
+
+use clap::{Parser, Subcommand};
+use facemorph::cli;
+use facemorph::gpu::kernel_matrix::Backend;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "facemorph",
+    version,
+    about = "Gaussian-process morphable face models on the GPU (WebGPU/Vulkan)"
+)]
+#[command(
+    long_about = "Gaussian-process morphable face models on the GPU (WebGPU/Vulkan).\n\n\
+A typical session:\n  \
+facemorph prepare-reference --template data/menpo3d/template.ply --landmarks data/menpo3d/template.ljson \\\n      --size-from data/menpo3d/james.ljson -o data/example\n  \
+facemorph prior --reference data/example/reference.ply --landmarks data/example/reference.json \\\n      --config assets/face-prior.toml --rank 1000 -o prior.h5\n  \
+facemorph sample prior.h5 -n 8 --seed 1 -o samples/\n  \
+facemorph posterior prior.h5 --landmarks data/example/reference.json --targets target.json -o post.h5\n  \
+facemorph info prior.h5\n\n\
+Models are statismo HDF5 files (readable by scalismo). The GPU is used when a Vulkan device exists;\n\
+set FACEMORPH_BACKEND=cpu to force the CPU twins."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum BackendArg {
+    Auto,
+    Gpu,
+    Cpu,
+}
+
+impl From<BackendArg> for Backend {
+    fn from(b: BackendArg) -> Backend {
+        match b {
+            BackendArg::Auto => Backend::Auto,
+            BackendArg::Gpu => Backend::Gpu,
+            BackendArg::Cpu => Backend::Cpu,
+        }
+    }
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Build a low-rank GP prior of deformations on a reference mesh and save it (statismo HDF5).
+    Prior {
+        /// Reference mesh (.ply or .obj), in millimetres.
+        #[arg(long)]
+        reference: PathBuf,
+        /// Reference landmarks (.json, .ljson, .pts, .tlms, .csv); needed when the config has regions.
+        #[arg(long)]
+        landmarks: Option<PathBuf>,
+        /// Prior configuration (TOML), e.g. assets/face-prior.toml or assets/gaussian-prior.toml.
+        #[arg(long)]
+        config: PathBuf,
+        /// Number of basis functions to keep (the paper uses 1000 for a face).
+        #[arg(long, default_value_t = 1000)]
+        rank: usize,
+        /// Stop earlier, once this fraction of the total variance is captured (e.g. 0.99).
+        #[arg(long)]
+        variance: Option<f64>,
+        /// Low-rank method.
+        #[arg(long, value_enum, default_value = "pivoted-cholesky")]
+        method: cli::prior::Method,
+        /// Inducing vertices for --method nystrom (default: 2/3 of the rank).
+        #[arg(long)]
+        inducing: Option<usize>,
+        /// Where kernel entries are evaluated.
+        #[arg(long, value_enum, default_value = "auto")]
+        backend: BackendArg,
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// Draw random faces from a model: PLY meshes and a PNG contact sheet (mean first).
+    Sample {
+        model: PathBuf,
+        #[arg(short, default_value_t = 8)]
+        n: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Output folder.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// Condition a model on landmarks: reference landmarks move to the target landmarks of the same id.
+    Posterior {
+        model: PathBuf,
+        /// Landmarks on the model's reference.
+        #[arg(long)]
+        landmarks: PathBuf,
+        /// Where those landmarks are observed (same ids).
+        #[arg(long)]
+        targets: PathBuf,
+        /// Landmark noise variance in mm² where the target file gives none.
+        #[arg(long, default_value_t = 1.0)]
+        noise: f64,
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// Describe a model (.h5), mesh (.ply/.obj) or landmark file.
+    Info { file: PathBuf },
+    /// Normalise the example reference face: millimetres, mirror plane at x = 0, y up, z out.
+    PrepareReference {
+        #[arg(long)]
+        template: PathBuf,
+        #[arg(long)]
+        landmarks: PathBuf,
+        /// 68 landmarks of a real face in mm (james.ljson) that set the size.
+        #[arg(long)]
+        size_from: PathBuf,
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// Benchmarks that print timings and ratios against the CPU twin.
+    Bench {
+        #[command(subcommand)]
+        what: BenchWhat,
+    },
+}
+
+#[derive(Subcommand)]
+enum BenchWhat {
+    /// The face prior to rank 1000 at ~10k and full resolution, GPU and CPU twin.
+    Prior {
+        #[arg(long, default_value = "data/example/reference.ply")]
+        reference: PathBuf,
+        #[arg(long, default_value = "data/example/reference.json")]
+        landmarks: PathBuf,
+        #[arg(long, default_value = "assets/face-prior.toml")]
+        config: PathBuf,
+        #[arg(long, default_value_t = 1000)]
+        rank: usize,
+        /// Vertex counts to run (decimated from the reference; larger than it = full).
+        #[arg(long, value_delimiter = ',', default_value = "10000,1000000")]
+        sizes: Vec<usize>,
+        /// Internal: run one measurement in this process.
+        #[arg(long, hide = true)]
+        one: Option<usize>,
+        #[arg(long, value_enum, default_value = "auto", hide = true)]
+        backend: BackendArg,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let r = match cli.command {
+        Command::Prior {
+            reference,
+            landmarks,
+            config,
+            rank,
+            variance,
+            method,
+            inducing,
+            backend,
+            output,
+        } => {
+            let o = cli::prior::Options {
+                reference,
+                landmarks,
+                config,
+                rank,
+                variance,
+                method,
+                inducing,
+                backend: backend.into(),
+                quiet: false,
+            };
+            cli::prior::run(&o, &output)
+        }
+        Command::Sample {
+            model,
+            n,
+            seed,
+            output,
+        } => cli::sample::run(&model, n, seed, &output),
+        Command::Posterior {
+            model,
+            landmarks,
+            targets,
+            noise,
+            output,
+        } => cli::posterior::run(&model, &landmarks, &targets, noise, &output),
+        Command::Info { file } => cli::info::run(&file),
+        Command::PrepareReference {
+            template,
+            landmarks,
+            size_from,
+            output,
+        } => cli::reference::run(&template, &landmarks, &size_from, &output),
+        Command::Bench {
+            what:
+                BenchWhat::Prior {
+                    reference,
+                    landmarks,
+                    config,
+                    rank,
+                    sizes,
+                    one,
+                    backend,
+                },
+        } => {
+            let a = cli::bench::BenchArgs {
+                reference,
+                landmarks: Some(landmarks),
+                config,
+                rank,
+                sizes,
+            };
+            match one {
+                Some(size) => cli::bench::one(&a, size, backend.into()),
+                None => cli::bench::run(&a),
+            }
+        }
+    };
+    match r {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

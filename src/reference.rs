@@ -1,0 +1,248 @@
+//! Puts a reference face into the frame the face prior expects: millimetres, its mirror plane at
+//! x = 0 (the B-spline grid is symmetric about it, so the symmetric kernel stays positive definite),
+//! y up, z out of the face.
+
+use crate::error::{Error, Result};
+use crate::landmarks::Landmark;
+use crate::mesh::TriangleMesh;
+use faer::Mat;
+
+/// iBUG 68-point mirror partners (the left/right swap of each landmark).
+pub fn ibug68_mirror() -> [usize; 68] {
+    let mut m = [0usize; 68];
+    for (i, e) in m.iter_mut().enumerate() {
+        *e = i;
+    }
+    let mut pair = |a: usize, b: usize| {
+        m[a] = b;
+        m[b] = a;
+    };
+    for i in 0..8 {
+        pair(i, 16 - i);
+    }
+    for i in 0..5 {
+        pair(17 + i, 26 - i);
+    }
+    for (a, b) in [
+        (31, 35),
+        (32, 34),
+        (36, 45),
+        (37, 44),
+        (38, 43),
+        (39, 42),
+        (40, 47),
+        (41, 46),
+    ] {
+        pair(a, b);
+    }
+    for (a, b) in [
+        (48, 54),
+        (49, 53),
+        (50, 52),
+        (55, 59),
+        (56, 58),
+        (60, 64),
+        (61, 63),
+        (65, 67),
+    ] {
+        pair(a, b);
+    }
+    m
+}
+
+pub type Similarity = ([[f64; 3]; 3], f64, [f64; 3]);
+
+/// Least-squares similarity (Umeyama 1991): x ↦ s·R·x + t mapping `from` onto `to`.
+pub fn similarity(from: &[[f64; 3]], to: &[[f64; 3]]) -> Result<Similarity> {
+    if from.len() != to.len() || from.len() < 3 {
+        return Err(Error::msg(
+            "a similarity needs at least three corresponding points",
+        ));
+    }
+    let n = from.len() as f64;
+    let mean = |p: &[[f64; 3]]| {
+        let mut m = [0.0; 3];
+        for q in p {
+            for a in 0..3 {
+                m[a] += q[a] / n;
+            }
+        }
+        m
+    };
+    let (mf, mt) = (mean(from), mean(to));
+    let mut cov = Mat::<f64>::zeros(3, 3);
+    let mut var = 0.0;
+    for (f, t) in from.iter().zip(to) {
+        for a in 0..3 {
+            var += (f[a] - mf[a]).powi(2) / n;
+            for b in 0..3 {
+                cov[(a, b)] += (t[a] - mt[a]) * (f[b] - mf[b]) / n;
+            }
+        }
+    }
+    let svd = cov
+        .svd()
+        .map_err(|_| Error::msg("similarity: SVD failed"))?;
+    let (u, v, s) = (svd.U(), svd.V(), svd.S().column_vector());
+    let det = |m: faer::MatRef<f64>| {
+        m[(0, 0)] * (m[(1, 1)] * m[(2, 2)] - m[(1, 2)] * m[(2, 1)])
+            - m[(0, 1)] * (m[(1, 0)] * m[(2, 2)] - m[(1, 2)] * m[(2, 0)])
+            + m[(0, 2)] * (m[(1, 0)] * m[(2, 1)] - m[(1, 1)] * m[(2, 0)])
+    };
+    let sign = if det(u) * det(v) < 0.0 { -1.0 } else { 1.0 };
+    let d = [1.0, 1.0, sign];
+    let mut r = [[0.0; 3]; 3];
+    for (a, row) in r.iter_mut().enumerate() {
+        for (b, e) in row.iter_mut().enumerate() {
+            *e = (0..3).map(|k| u[(a, k)] * d[k] * v[(b, k)]).sum();
+        }
+    }
+    let scale = (s[0] + s[1] + sign * s[2]) / var;
+    let mut t = [0.0; 3];
+    for a in 0..3 {
+        t[a] = mt[a] - scale * (0..3).map(|b| r[a][b] * mf[b]).sum::<f64>();
+    }
+    Ok((r, scale, t))
+}
+
+pub fn apply(sim: &Similarity, p: [f64; 3]) -> [f64; 3] {
+    let (r, s, t) = sim;
+    let mut o = [0.0; 3];
+    for a in 0..3 {
+        o[a] = s * (0..3).map(|b| r[a][b] * p[b]).sum::<f64>() + t[a];
+    }
+    o
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+fn unit(a: [f64; 3]) -> [f64; 3] {
+    let l = dot(a, a).sqrt();
+    [a[0] / l, a[1] / l, a[2] / l]
+}
+
+/// The rigid frame of a face from its 68 iBUG landmarks: x = normal of the mirror plane (towards
+/// the face's left), y up (chin to brows), z out of the face; origin on the plane at the landmarks'
+/// centroid. Returns a map into that frame.
+pub fn symmetry_frame(lms: &[[f64; 3]]) -> Result<Similarity> {
+    if lms.len() != 68 {
+        return Err(Error::msg(format!(
+            "the symmetry frame needs the 68 iBUG landmarks, got {}",
+            lms.len()
+        )));
+    }
+    let mirror = ibug68_mirror();
+    // Plane normal: the mean direction between mirror partners, oriented consistently.
+    let mut n = [0.0; 3];
+    let reference = sub(lms[45], lms[36]);
+    for (i, &m) in mirror.iter().enumerate() {
+        if m > i {
+            let mut d = sub(lms[m], lms[i]);
+            if dot(d, reference) < 0.0 {
+                d = d.map(|v| -v);
+            }
+            n = [n[0] + d[0], n[1] + d[1], n[2] + d[2]];
+        }
+    }
+    let x = unit(n);
+    let centroid = {
+        let mut c = [0.0; 3];
+        for p in lms {
+            for a in 0..3 {
+                c[a] += p[a] / 68.0;
+            }
+        }
+        c
+    };
+    let up = sub(lms[27], lms[8]);
+    let y = unit(sub(up, x.map(|v| v * dot(up, x))));
+    let mut z = cross(x, y);
+    let mut x = x;
+    let eyes_mid = [
+        (lms[36][0] + lms[45][0]) / 2.0,
+        (lms[36][1] + lms[45][1]) / 2.0,
+        (lms[36][2] + lms[45][2]) / 2.0,
+    ];
+    if dot(sub(lms[30], eyes_mid), z) < 0.0 {
+        // The nose must point out of the face: flip the handedness via x.
+        x = x.map(|v| -v);
+        z = cross(x, y);
+    }
+    // Origin on the plane: centroid moved onto the mid-plane of the partner pairs.
+    let mut offset = 0.0;
+    for (i, &m) in mirror.iter().enumerate() {
+        offset += dot(
+            [
+                (lms[i][0] + lms[m][0]) / 2.0,
+                (lms[i][1] + lms[m][1]) / 2.0,
+                (lms[i][2] + lms[m][2]) / 2.0,
+            ],
+            x,
+        ) / 68.0;
+    }
+    let origin = sub(centroid, x.map(|v| v * (dot(centroid, x) - offset)));
+    let r = [x, y, z];
+    let t = [-dot(x, origin), -dot(y, origin), -dot(z, origin)];
+    Ok((r, 1.0, t))
+}
+
+/// Scale `mesh` and its 68 landmarks to the size of a real face (`size_from`, 68 landmarks in mm,
+/// iBUG order) and move them into the symmetry frame.
+pub fn normalise(
+    mesh: &TriangleMesh,
+    lms: &[Landmark],
+    size_from: &[[f64; 3]],
+) -> Result<(TriangleMesh, Vec<Landmark>)> {
+    let pts: Vec<[f64; 3]> = lms.iter().map(|l| l.point).collect();
+    let sim = similarity(&pts, size_from)?;
+    let scaled: Vec<[f64; 3]> = pts.iter().map(|&p| apply(&sim, p)).collect();
+    let frame = symmetry_frame(&scaled)?;
+    let f = |p: [f64; 3]| apply(&frame, apply(&sim, p));
+    let out = mesh.transformed(f);
+    let lms = lms
+        .iter()
+        .map(|l| Landmark {
+            id: l.id.clone(),
+            point: f(l.point),
+            noise: l.noise,
+        })
+        .collect();
+    Ok((out, lms))
+}
+
+/// Mean distance between each landmark and its mirrored partner's reflection (mm): 0 for a
+/// perfectly symmetric face in the frame.
+pub fn asymmetry(lms: &[[f64; 3]]) -> f64 {
+    let m = ibug68_mirror();
+    lms.iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let q = lms[m[i]];
+            dot(sub([-q[0], q[1], q[2]], *p), sub([-q[0], q[1], q[2]], *p)).sqrt()
+        })
+        .sum::<f64>()
+        / lms.len() as f64
+}
+
+/// james.ljson lists its 68 landmarks grouped by label; this is iBUG order.
+pub fn james_to_ibug() -> Vec<usize> {
+    (0..17)
+        .chain(29..34)
+        .chain(43..48)
+        .chain(34..43)
+        .chain(17..23)
+        .chain(23..29)
+        .chain(48..68)
+        .collect()
+}

@@ -1,0 +1,211 @@
+//! The `facemorph` binary end to end on a small mesh: prior → info → sample → posterior, and bad
+//! input answered by a one-line error naming the file, never a panic.
+
+mod common;
+
+use facemorph::landmarks::{self, Landmark};
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn facemorph(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_facemorph"))
+        .args(args)
+        .output()
+        .expect("run facemorph")
+}
+
+fn ok(args: &[&str]) -> String {
+    let o = facemorph(args);
+    assert!(
+        o.status.success(),
+        "facemorph {args:?} failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8_lossy(&o.stdout).to_string()
+}
+
+fn fails(args: &[&str], mention: &str) {
+    let o = facemorph(args);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "facemorph {args:?} should fail");
+    assert!(
+        !err.contains("panicked"),
+        "facemorph {args:?} panicked: {err}"
+    );
+    let line = err
+        .lines()
+        .find(|l| l.starts_with("error: "))
+        .unwrap_or_else(|| panic!("no error line in {err}"));
+    assert!(
+        line.contains(mention),
+        "error {line:?} does not mention {mention:?}"
+    );
+}
+
+fn config(name: &str) -> String {
+    format!("{}/assets/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn prior_sample_posterior_info() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let mesh = common::symmetric_grid(15, 70.0);
+    let ref_ply = d.join("ref.ply");
+    mesh.write(&ref_ply).unwrap();
+    let lms: Vec<Landmark> = [0usize, 112, 224]
+        .iter()
+        .map(|&v| Landmark {
+            id: format!("L{v}"),
+            point: mesh.positions[v],
+            noise: None,
+        })
+        .collect();
+    let ref_json = d.join("ref.json");
+    landmarks::write(&ref_json, &lms).unwrap();
+    let p = |f: &str| d.join(f).display().to_string();
+
+    let out = ok(&[
+        "prior",
+        "--reference",
+        &p("ref.ply"),
+        "--config",
+        &config("gaussian-prior.toml"),
+        "--rank",
+        "40",
+        "-o",
+        &p("prior.h5"),
+    ]);
+    assert!(out.contains("rank 40"), "{out}");
+    let info = ok(&["info", &p("prior.h5")]);
+    assert!(info.contains("225") && info.contains("40"), "{info}");
+
+    ok(&[
+        "sample",
+        &p("prior.h5"),
+        "-n",
+        "3",
+        "--seed",
+        "5",
+        "-o",
+        &p("samples"),
+    ]);
+    for i in 0..3 {
+        let m = facemorph::mesh::TriangleMesh::read(&d.join(format!("samples/sample-{i:03}.ply")))
+            .unwrap();
+        assert_eq!(m.triangles, mesh.triangles);
+        assert_ne!(m.positions, mesh.positions);
+    }
+    let png = image::open(d.join("samples/contact-sheet.png")).unwrap();
+    assert!(png.width() >= 320 * 2);
+
+    // Move the landmarks by a few mm; the posterior mean follows them.
+    let targets: Vec<Landmark> = lms
+        .iter()
+        .map(|l| Landmark {
+            id: l.id.clone(),
+            point: [l.point[0] + 3.0, l.point[1] - 2.0, l.point[2] + 1.0],
+            noise: None,
+        })
+        .collect();
+    landmarks::write(&d.join("targets.json"), &targets).unwrap();
+    let out = ok(&[
+        "posterior",
+        &p("prior.h5"),
+        "--landmarks",
+        &p("ref.json"),
+        "--targets",
+        &p("targets.json"),
+        "--noise",
+        "0.01",
+        "-o",
+        &p("post.h5"),
+    ]);
+    assert!(out.contains("3 landmarks"), "{out}");
+    let m = facemorph::model::statismo::read(Path::new(&p("post.h5"))).unwrap();
+    for (l, t) in lms.iter().zip(&targets) {
+        let v = mesh.positions.iter().position(|q| *q == l.point).unwrap();
+        for a in 0..3 {
+            assert!(
+                (m.mean[3 * v + a] as f64 - t.point[a]).abs() < 0.2,
+                "landmark {} not followed",
+                l.id
+            );
+        }
+    }
+}
+
+#[test]
+fn bad_input_gets_a_one_line_error_naming_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let p = |f: &str| d.join(f).display().to_string();
+    std::fs::write(
+        d.join("broken.ply"),
+        b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nend_header\n1\n",
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("bad.toml"),
+        b"[[term]]\nkind = \"gaussian\"\nsigma = 0\nscale = 1\n",
+    )
+    .unwrap();
+    std::fs::write(d.join("garbage.h5"), b"not an hdf5 file at all").unwrap();
+    fails(
+        &[
+            "prior",
+            "--reference",
+            &p("broken.ply"),
+            "--config",
+            &config("gaussian-prior.toml"),
+            "-o",
+            &p("x.h5"),
+        ],
+        "broken.ply",
+    );
+    fails(
+        &[
+            "prior",
+            "--reference",
+            &p("missing.ply"),
+            "--config",
+            &config("gaussian-prior.toml"),
+            "-o",
+            &p("x.h5"),
+        ],
+        "missing.ply",
+    );
+    common::symmetric_grid(5, 10.0)
+        .write(&d.join("ok.ply"))
+        .unwrap();
+    fails(
+        &[
+            "prior",
+            "--reference",
+            &p("ok.ply"),
+            "--config",
+            &p("bad.toml"),
+            "-o",
+            &p("x.h5"),
+        ],
+        "bad.toml",
+    );
+    fails(
+        &[
+            "prior",
+            "--reference",
+            &p("ok.ply"),
+            "--config",
+            &config("face-prior.toml"),
+            "-o",
+            &p("x.h5"),
+        ],
+        "landmarks",
+    );
+    fails(&["sample", &p("garbage.h5"), "-o", &p("s")], "garbage.h5");
+    fails(&["info", &p("garbage.h5")], "garbage.h5");
+    assert!(
+        !d.join("x.h5").exists(),
+        "a failed run left an output behind"
+    );
+}
