@@ -155,6 +155,33 @@ fn face_prior_composition() {
 }
 
 #[test]
+fn tiled_features_and_outputs_give_the_same_blocks() {
+    if gpu_available() {
+        let k = 0.7 * Kernel::symmetric_x(Kernel::bspline(-4) + Kernel::gaussian(30.0, 2.0))
+            + 0.3 * Kernel::bspline(-5);
+        let vp = vertex_points(&points(300));
+        let whole = KernelMatrix::new(&k, &vp, Backend::Gpu).unwrap();
+        // ~37 points per feature tile and ~3 rows per output: many tiles and dispatches.
+        let tiny = KernelMatrix::with_tile_bytes(
+            &k,
+            &vp,
+            Backend::Gpu,
+            Some(4 * 37 * k.feature_len() as u64),
+        )
+        .unwrap();
+        let cols = [0u32, 150, 299];
+        for (r0, n) in [(0, 300), (30, 100), (290, 10)] {
+            assert_eq!(
+                whole.block(r0, n, &cols).unwrap(),
+                tiny.block(r0, n, &cols).unwrap(),
+                "rows {r0}..{}",
+                r0 + n
+            );
+        }
+    }
+}
+
+#[test]
 fn driver_does_not_truncate_loops() {
     if gpu_available() {
         let ctx = facemorph::gpu::context().unwrap();

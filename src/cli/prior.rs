@@ -77,7 +77,7 @@ pub fn build(o: &Options) -> Result<(LowRankGp, BuildReport, String)> {
             .progress_chars("=> "),
     );
     let progress = |p: &Progress| {
-        if p.rank % 10 == 0 {
+        if p.rank.is_multiple_of(10) {
             bar.set_position(p.rank as u64);
             bar.set_message(format!("captured {:.4}%", 100.0 * p.captured / p.total));
         }

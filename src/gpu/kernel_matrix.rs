@@ -28,7 +28,11 @@ struct Params {
 struct Device {
     ctx: &'static Context,
     pipeline: std::sync::Arc<wgpu::ComputePipeline>,
-    feats: wgpu::Buffer,
+    /// Row features in tiles of consecutive points, each under the binding limit: (first point,
+    /// point count, buffer).
+    tiles: Vec<(usize, usize, wgpu::Buffer)>,
+    /// Largest output buffer of one dispatch.
+    out_limit: u64,
     fields: wgpu::Buffer,
 }
 
@@ -53,6 +57,17 @@ pub fn shader_source(k: &Kernel) -> String {
 
 impl KernelMatrix {
     pub fn new(kernel: &Kernel, points: &[Point], backend: Backend) -> Result<Self> {
+        Self::with_tile_bytes(kernel, points, backend, None)
+    }
+
+    /// As `new`, with GPU buffers tiled at `tile_bytes` instead of the device's binding limit (tests
+    /// use this to exercise tiling on small inputs).
+    pub fn with_tile_bytes(
+        kernel: &Kernel,
+        points: &[Point],
+        backend: Backend,
+        tile_bytes: Option<u64>,
+    ) -> Result<Self> {
         kernel.validate()?;
         if let Some(nv) = kernel.n_vertices() {
             if points
@@ -79,20 +94,30 @@ impl KernelMatrix {
         let device = match ctx {
             None => None,
             Some(ctx) => {
-                let f32s: Vec<f32> = feats.iter().map(|&v| v as f32).collect();
+                let limit = tile_bytes
+                    .unwrap_or(ctx.max_binding())
+                    .min(ctx.max_binding());
+                let per_tile = ((limit / (4 * feat_len.max(1) as u64)) as usize).max(1);
+                let mut tiles = Vec::new();
+                for (p0, np) in super::chunks(points.len(), per_tile) {
+                    let f32s: Vec<f32> = feats[p0 * feat_len..(p0 + np) * feat_len]
+                        .iter()
+                        .map(|&v| v as f32)
+                        .collect();
+                    tiles.push((p0, np, ctx.storage(&f32s)?));
+                }
+                let bindings = [
+                    Binding::Uniform,
+                    Binding::Read,
+                    Binding::Read,
+                    Binding::Read,
+                    Binding::ReadWrite,
+                ];
                 Some(Device {
                     ctx,
-                    pipeline: ctx.pipeline(
-                        &shader_source(kernel),
-                        &[
-                            Binding::Uniform,
-                            Binding::Read,
-                            Binding::Read,
-                            Binding::Read,
-                            Binding::ReadWrite,
-                        ],
-                    )?,
-                    feats: ctx.storage(&f32s)?,
+                    pipeline: ctx.pipeline(&shader_source(kernel), &bindings)?,
+                    tiles,
+                    out_limit: limit,
                     fields: ctx.storage(&wgsl::fields_data(kernel))?,
                 })
             }
@@ -157,7 +182,7 @@ impl KernelMatrix {
         // Tile so each output stays under the binding limit and each dispatch under the grid limit.
         let per_row = 36 * cols.len().max(1) as u64;
         let grid = d.ctx.limits.max_compute_workgroups_per_dimension as usize * 64;
-        let max_rows = ((d.ctx.max_binding() / per_row) as usize).min(grid);
+        let max_rows = ((d.out_limit / per_row) as usize).min(grid);
         if max_rows == 0 || cols.len() > d.ctx.limits.max_compute_workgroups_per_dimension as usize
         {
             crate::bail!(
@@ -165,29 +190,43 @@ impl KernelMatrix {
                 cols.len()
             );
         }
-        let col_buf = d.ctx.storage(cols)?;
-        for (r0, nr) in super::chunks(n_rows, max_rows) {
-            let params = d.ctx.uniform(&Params {
-                n_rows: nr as u32,
-                row0: (row0 + r0) as u32,
-                n_cols: cols.len() as u32,
-                feat_len: self.feat_len as u32,
-            });
-            let bytes = (nr * cols.len() * 36) as u64;
-            let o = d.ctx.output(bytes);
-            let data = d.ctx.run(
-                &d.pipeline,
-                &[&params, &d.feats, &col_buf, &d.fields, &o],
-                [nr.div_ceil(64) as u32, cols.len() as u32, 1],
-                &o,
-                bytes,
-            )?;
-            let vals: &[f32] = bytemuck::cast_slice(&data);
-            for c in 0..cols.len() {
-                let src = &vals[c * nr * 9..(c + 1) * nr * 9];
-                let dst = &mut out[(c * n_rows + r0) * 9..(c * n_rows + r0 + nr) * 9];
-                for (a, b) in dst.iter_mut().zip(src) {
-                    *a = *b as f64;
+        let col_feats: Vec<f32> = cols
+            .iter()
+            .flat_map(|&c| self.feat(c as usize).iter().map(|&v| v as f32))
+            .collect();
+        let col_buf = d.ctx.storage(&col_feats)?;
+        for (tile0, tile_n, tile_buf) in &d.tiles {
+            // The part of [row0, row0 + n_rows) inside this tile.
+            let lo = row0.max(*tile0);
+            let hi = (row0 + n_rows).min(tile0 + tile_n);
+            if lo >= hi {
+                continue;
+            }
+            for (r0, nr) in super::chunks(hi - lo, max_rows) {
+                let first = lo + r0; // absolute index of the dispatch's first row
+                let params = d.ctx.uniform(&Params {
+                    n_rows: nr as u32,
+                    row0: (first - tile0) as u32,
+                    n_cols: cols.len() as u32,
+                    feat_len: self.feat_len as u32,
+                });
+                let bytes = (nr * cols.len() * 36) as u64;
+                let o = d.ctx.output(bytes);
+                let data = d.ctx.run(
+                    &d.pipeline,
+                    &[&params, tile_buf, &col_buf, &d.fields, &o],
+                    [nr.div_ceil(64) as u32, cols.len() as u32, 1],
+                    &o,
+                    bytes,
+                )?;
+                let vals: &[f32] = bytemuck::cast_slice(&data);
+                let out_r0 = first - row0;
+                for c in 0..cols.len() {
+                    let src = &vals[c * nr * 9..(c + 1) * nr * 9];
+                    let dst = &mut out[(c * n_rows + out_r0) * 9..(c * n_rows + out_r0 + nr) * 9];
+                    for (a, b) in dst.iter_mut().zip(src) {
+                        *a = *b as f64;
+                    }
                 }
             }
         }

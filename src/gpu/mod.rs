@@ -103,7 +103,9 @@ impl Context {
 
     /// Largest storage binding we bind: lavapipe allows 128 MiB.
     pub fn max_binding(&self) -> u64 {
-        (self.limits.max_storage_buffer_binding_size as u64).min(self.limits.max_buffer_size)
+        self.limits
+            .max_storage_buffer_binding_size
+            .min(self.limits.max_buffer_size)
     }
 
     /// Compile (once per source) a compute pipeline with entry point `main` and the given bindings

@@ -141,8 +141,8 @@ impl PriorConfig {
                     inner: Box::new(k.clone()),
                 };
                 match s.weight {
-                    w if w == 1.0 => sym,
-                    w if w == 0.0 => k,
+                    1.0 => sym,
+                    0.0 => k,
                     w => w * sym + (1.0 - w) * k,
                 }
             }

@@ -64,7 +64,7 @@ impl SampleFields {
             ));
         }
         let len = fields[0].len();
-        if len % 3 != 0 || fields.iter().any(|f| f.len() != len) {
+        if !len.is_multiple_of(3) || fields.iter().any(|f| f.len() != len) {
             return Err(Error::msg("deformation fields must all have 3·N entries"));
         }
         if fields.iter().flatten().any(|v| !v.is_finite()) {

@@ -1,5 +1,5 @@
 //! WGSL for a kernel tree: one function per node, `fn kN(ox: u32, oy: u32) -> mat3x3<f32>`, reading
-//! the node's features from the `feats` buffer at offsets ox (row point) and oy (column point).
+//! the node's features through `fx(ox + i)` (row point) and `fy(oy + i)` (column point).
 //! Constants are baked in, so each kernel compiles to straight-line arithmetic; `Kernel::eval` is the
 //! CPU twin and follows the same feature layout.
 
@@ -67,7 +67,7 @@ impl Gen {
         let name = self.fresh();
         let body = match k {
             Kernel::Gaussian { sigma, scale } => format!(
-                "  let d = vec3<f32>(feats[ox] - feats[oy], feats[ox + 1u] - feats[oy + 1u], feats[ox + 2u] - feats[oy + 2u]);\n  return diag3({} * exp(-dot(d, d) * {}));",
+                "  let d = vec3<f32>(fx(ox) - fy(oy), fx(ox + 1u) - fy(oy + 1u), fx(ox + 2u) - fy(oy + 2u));\n  return diag3({} * exp(-dot(d, d) * {}));",
                 lit(scale * scale),
                 lit(1.0 / (sigma * sigma))
             ),
@@ -93,7 +93,7 @@ impl Gen {
             }
             Kernel::Weighted(_, inner) => {
                 let c = self.node(inner);
-                format!("  return (feats[ox] * feats[oy]) * {c}(ox + 1u, oy + 1u);")
+                format!("  return (fx(ox) * fy(oy)) * {c}(ox + 1u, oy + 1u);")
             }
             Kernel::Symmetric { normal, inner, .. } => {
                 let c = self.node(inner);
@@ -104,7 +104,7 @@ impl Gen {
                 )
             }
             Kernel::SampleCovariance(f) => format!(
-                "  let fx = feats[ox];\n  let fy = feats[oy];\n  var acc = mat3x3<f32>();\n  if (fx < 0.0 || fy < 0.0) {{ return acc; }}\n  let vx = u32(fx);\n  let vy = u32(fy);\n  for (var i = 0u; i < {nf}u; i++) {{\n    let a = (i * {nv}u + vx) * 3u;\n    let b = (i * {nv}u + vy) * 3u;\n    let u = vec3<f32>(fields[a], fields[a + 1u], fields[a + 2u]);\n    let v = vec3<f32>(fields[b], fields[b + 1u], fields[b + 2u]);\n    acc += mat3x3<f32>(u * v.x, u * v.y, u * v.z);\n  }}\n  return acc;",
+                "  let ix = fx(ox);\n  let iy = fy(oy);\n  var acc = mat3x3<f32>();\n  if (ix < 0.0 || iy < 0.0) {{ return acc; }}\n  let vx = u32(ix);\n  let vy = u32(iy);\n  for (var i = 0u; i < {nf}u; i++) {{\n    let a = (i * {nv}u + vx) * 3u;\n    let b = (i * {nv}u + vy) * 3u;\n    let u = vec3<f32>(fields[a], fields[a + 1u], fields[a + 2u]);\n    let v = vec3<f32>(fields[b], fields[b + 1u], fields[b + 2u]);\n    acc += mat3x3<f32>(u * v.x, u * v.y, u * v.z);\n  }}\n  return acc;",
                 nf = f.n_fields,
                 nv = f.n_vertices
             ),
