@@ -327,3 +327,46 @@ fn nystrom_approaches_the_pivoted_cholesky_spectrum() {
         );
     }
 }
+
+#[test]
+fn coefficient_posterior_equals_the_rotated_posterior() {
+    let (mesh, k) = small_problem();
+    let (gp, _) = build(&k, &mesh, 120);
+    let obs: Vec<Observation> = [(5u32, [2.0, 0.0, -1.0]), (44, [0.5, 3.0, 0.0])]
+        .iter()
+        .map(|&(v, value)| Observation { at: vec![(v, 1.0)], value, noise: isotropic(0.2) })
+        .collect();
+    let full = gp.posterior(&obs).unwrap();
+    let cp = gp.coefficient_posterior(&obs).unwrap();
+    let mean = gp.instance(&cp.alpha(&vec![0.0; gp.rank()]));
+    for (a, b) in mean.iter().zip(&full.mean) {
+        assert!((a - b).abs() < 1e-6);
+    }
+    // Marginal variance at a vertex: ‖rows of Φ·Λ^½·L‖², L applied to unit vectors.
+    let r = gp.rank();
+    let cols: Vec<Vec<f64>> = (0..r)
+        .map(|j| {
+            let mut e = vec![0.0; r];
+            e[j] = 1.0;
+            let a = cp.alpha(&e);
+            a.iter().zip(&cp.mean).map(|(x, m)| x - m).collect()
+        })
+        .collect();
+    let fv = full.marginal_variance();
+    for v in [0usize, 5, 44, 80] {
+        for a in 0..3 {
+            let row = 3 * v + a;
+            let var: f64 = cols
+                .iter()
+                .map(|c| (0..r).map(|k| gp.phi(k)[row] as f64 * gp.variance[k].sqrt() * c[k]).sum::<f64>().powi(2))
+                .sum();
+            assert!((var - fv[v][a]).abs() < 1e-4 * fv[v][a].max(1e-3), "vertex {v}: {var} vs {}", fv[v][a]);
+        }
+    }
+    // β for a given α round-trips.
+    let alpha: Vec<f64> = (0..r).map(|i| (i as f64).cos()).collect();
+    let back = cp.alpha(&cp.beta_for(&alpha));
+    for (a, b) in alpha.iter().zip(&back) {
+        assert!((a - b).abs() < 1e-6);
+    }
+}

@@ -8,7 +8,7 @@
 use super::LowRankGp;
 use crate::error::Result;
 use crate::kernel::M3;
-use faer::linalg::solvers::Solve;
+use faer::linalg::solvers::{Llt, Solve};
 use faer::{Mat, Side};
 
 /// An observed deformation at a point of the reference surface, given as a barycentric
@@ -23,6 +23,59 @@ pub struct Observation {
 
 pub fn isotropic(var: f64) -> M3 {
     [[var, 0.0, 0.0], [0.0, var, 0.0], [0.0, 0.0, var]]
+}
+
+/// The posterior over the coefficients, α = α̂ + L·β with β ~ N(0, I): the same model without
+/// rotating its basis, which is what registration needs at every level. L = (I − AAᵀ)^½ with
+/// A = Qᵀ C⁻ᵀ (K_L = CCᵀ); from the thin SVD A = UΣVᵀ, L = I − U·diag(1 − √(1 − σ²))·Uᵀ.
+#[derive(Clone, Debug)]
+pub struct CoefficientPosterior {
+    pub mean: Vec<f64>,
+    u: Mat<f64>,
+    c: Vec<f64>,
+}
+
+impl CoefficientPosterior {
+    /// The prior itself: α = β.
+    pub fn identity(rank: usize) -> Self {
+        CoefficientPosterior { mean: vec![0.0; rank], u: Mat::zeros(rank, 0), c: Vec::new() }
+    }
+
+    fn apply_l(&self, v: &[f64]) -> Vec<f64> {
+        let mut out = v.to_vec();
+        for j in 0..self.c.len() {
+            let p: f64 = (0..v.len()).map(|i| self.u[(i, j)] * v[i]).sum::<f64>() * self.c[j];
+            for (i, o) in out.iter_mut().enumerate() {
+                *o -= p * self.u[(i, j)];
+            }
+        }
+        out
+    }
+
+    /// α for β.
+    pub fn alpha(&self, beta: &[f64]) -> Vec<f64> {
+        self.apply_l(beta).iter().zip(&self.mean).map(|(a, m)| a + m).collect()
+    }
+
+    /// ∂f/∂β from ∂f/∂α (L is symmetric).
+    pub fn pull_back(&self, grad_alpha: &[f64]) -> Vec<f64> {
+        self.apply_l(grad_alpha)
+    }
+
+    /// β whose α is closest to `alpha` (exact where L is invertible).
+    pub fn beta_for(&self, alpha: &[f64]) -> Vec<f64> {
+        let mut d: Vec<f64> = alpha.iter().zip(&self.mean).map(|(a, m)| a - m).collect();
+        // L⁻¹ = I − U·diag(1 − 1/√(1 − σ²))·Uᵀ, capped where σ → 1 (directions pinned exactly).
+        for j in 0..self.c.len() {
+            let s = 1.0 - self.c[j];
+            let inv = if s > 1e-6 { 1.0 - 1.0 / s } else { 1.0 - 1e6 };
+            let p: f64 = (0..d.len()).map(|i| self.u[(i, j)] * d[i]).sum::<f64>() * inv;
+            for i in 0..d.len() {
+                d[i] -= p * self.u[(i, j)];
+            }
+        }
+        d
+    }
 }
 
 impl LowRankGp {
@@ -47,27 +100,45 @@ impl LowRankGp {
         (q, mu)
     }
 
-    /// The posterior GP given the observations.
-    pub fn posterior(&self, obs: &[Observation]) -> Result<LowRankGp> {
+    /// Posterior over the coefficients given the observations (see `CoefficientPosterior`).
+    pub fn coefficient_posterior(&self, obs: &[Observation]) -> Result<CoefficientPosterior> {
         if obs.is_empty() {
-            return Ok(self.clone());
+            return Ok(CoefficientPosterior::identity(self.rank()));
         }
+        self.check_observations(obs)?;
+        let m = 3 * obs.len();
+        let (q, mu) = self.at_observations(obs);
+        let chol = self.observation_cholesky(&q, obs)?;
+        let resid = Mat::<f64>::from_fn(m, 1, |i, _| obs[i / 3].value[i % 3] - mu[i]);
+        let mean = q.transpose() * chol.solve(&resid);
+        // A = Qᵀ C⁻ᵀ: solve C·X = Q, A = Xᵀ.
+        let mut x = q.clone();
+        chol.L().solve_lower_triangular_in_place(x.as_mut());
+        let a = x.transpose().to_owned();
+        let Ok(svd) = a.thin_svd() else {
+            crate::bail!("the landmark posterior could not be decomposed");
+        };
+        let s = svd.S().column_vector();
+        let k = s.nrows();
+        let c = (0..k).map(|j| 1.0 - (1.0 - (s[j] * s[j]).min(1.0)).sqrt()).collect();
+        Ok(CoefficientPosterior { mean: (0..self.rank()).map(|i| mean[(i, 0)]).collect(), u: svd.U().to_owned(), c })
+    }
+
+    fn check_observations(&self, obs: &[Observation]) -> Result<()> {
         for (l, o) in obs.iter().enumerate() {
             if o.at.iter().any(|(v, _)| *v as usize >= self.n_points()) {
                 crate::bail!("observation {l} refers to a vertex outside the model");
             }
-            if o.value
-                .iter()
-                .chain(o.noise.iter().flatten())
-                .any(|v| !v.is_finite())
-            {
+            if o.value.iter().chain(o.noise.iter().flatten()).any(|v| !v.is_finite()) {
                 crate::bail!("observation {l} has a non-finite value or noise");
             }
         }
-        let r = self.rank();
-        let m = 3 * obs.len();
-        let (q, mu) = self.at_observations(obs);
-        let mut kl = &q * q.transpose();
+        Ok(())
+    }
+
+    /// Cholesky of K_L = QQᵀ + Σ.
+    fn observation_cholesky(&self, q: &Mat<f64>, obs: &[Observation]) -> Result<Llt<f64>> {
+        let mut kl = q * q.transpose();
         for (l, o) in obs.iter().enumerate() {
             for a in 0..3 {
                 for b in 0..3 {
@@ -75,9 +146,23 @@ impl LowRankGp {
                 }
             }
         }
-        let Ok(chol) = kl.llt(Side::Lower) else {
-            crate::bail!("the landmark covariance is not positive definite: give each landmark some noise, or remove duplicate landmarks");
-        };
+        kl.llt(Side::Lower).map_err(|_| {
+            crate::Error::msg(
+                "the landmark covariance is not positive definite: give each landmark some noise, or remove duplicate landmarks",
+            )
+        })
+    }
+
+    /// The posterior GP given the observations.
+    pub fn posterior(&self, obs: &[Observation]) -> Result<LowRankGp> {
+        if obs.is_empty() {
+            return Ok(self.clone());
+        }
+        self.check_observations(obs)?;
+        let r = self.rank();
+        let m = 3 * obs.len();
+        let (q, mu) = self.at_observations(obs);
+        let chol = self.observation_cholesky(&q, obs)?;
         let resid = Mat::<f64>::from_fn(m, 1, |i, _| {
             let (l, a) = (i / 3, i % 3);
             obs[l].value[a] - mu[i]
