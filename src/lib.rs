@@ -12,6 +12,7 @@ pub mod landmarks;
 pub mod mesh;
 pub mod model;
 pub mod reference;
+pub mod register;
 pub mod render;
 
 pub use error::{Error, Result};

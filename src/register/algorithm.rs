@@ -1,0 +1,358 @@
+//! Algorithm 1 of the paper: similarity alignment from landmarks, the landmark posterior, then a
+//! schedule of L-BFGS levels with decreasing regularisation, outlier and hole rejection, and
+//! line-landmark posteriors recomputed before every level.
+
+use super::closest_point::Target;
+use super::lbfgs;
+use super::lines::{closest_on_polyline, Lines};
+use super::objective::{evaluate, ModelPoints, Surface};
+use super::schedule::{default_levels, ibug_landmark_noise, Level};
+use crate::error::{Error, Result};
+use crate::gp::posterior::{isotropic, CoefficientPosterior, Observation};
+use crate::gp::LowRankGp;
+use crate::gpu::closest_point::ClosestPointGpu;
+use crate::landmarks::Landmark;
+use crate::mesh::{point_triangle_closest, TriangleMesh};
+use crate::reference::{apply, similarity, Similarity};
+use rand::seq::index::sample;
+use rand::SeedableRng;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+#[derive(Clone, Debug)]
+pub struct Options {
+    pub levels: Vec<Level>,
+    /// Landmark noise variance (mm²) by landmark id; iBUG defaults (3 mm² for brows and eyelids).
+    pub landmark_noise: fn(&str) -> f64,
+    /// Noise (mm²) of line-landmark observations.
+    pub line_noise: f64,
+    /// Drop points whose closest target point is within this distance (mm) of the target boundary.
+    pub hole_distance: f64,
+    /// Reference landmark ids around which hole rejection is off (lips: an open mouth is a hole).
+    pub hole_exempt_landmarks: Vec<String>,
+    pub hole_exempt_radius: f64,
+    /// At most this many model points in the data term (a fixed random subset; all if fewer).
+    pub max_points: usize,
+    pub huber_k: f64,
+    pub seed: u64,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            levels: default_levels(),
+            landmark_noise: ibug_landmark_noise,
+            line_noise: 1.0,
+            hole_distance: 8.0,
+            hole_exempt_landmarks: (48..68).map(|i| i.to_string()).collect(),
+            hole_exempt_radius: 12.0,
+            max_points: 20_000,
+            huber_k: super::huber::K,
+            seed: 0,
+        }
+    }
+}
+
+pub struct Input<'a> {
+    pub model: &'a LowRankGp,
+    pub reference_landmarks: &'a [Landmark],
+    pub target: &'a TriangleMesh,
+    pub target_landmarks: &'a [Landmark],
+    /// Reference lines as vertex chains and the target's lines of the same names.
+    pub lines: Option<(&'a BTreeMap<String, Vec<u32>>, &'a Lines)>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct LevelReport {
+    pub regularization: f64,
+    pub outlier_threshold: Option<f64>,
+    pub cost: f64,
+    pub points_used: usize,
+    pub mean_distance: f64,
+    pub p95_distance: f64,
+    pub iterations: usize,
+    pub seconds: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Report {
+    pub landmarks_used: usize,
+    pub similarity_scale: f64,
+    pub levels: Vec<LevelReport>,
+    pub mean_distance: f64,
+    pub p95_distance: f64,
+    pub seconds: f64,
+    pub backend: String,
+}
+
+pub struct Registration {
+    /// The reference topology, in the target's coordinates.
+    pub mesh: TriangleMesh,
+    /// Per-vertex distance to the target surface.
+    pub distances: Vec<f64>,
+    pub alpha: Vec<f64>,
+    pub report: Report,
+}
+
+fn invert(s: &Similarity) -> Similarity {
+    let (r, sc, t) = s;
+    let mut rt = [[0.0; 3]; 3];
+    for a in 0..3 {
+        for b in 0..3 {
+            rt[a][b] = r[b][a];
+        }
+    }
+    let inv = 1.0 / sc;
+    let mut ti = [0.0; 3];
+    for a in 0..3 {
+        ti[a] = -inv * (0..3).map(|b| rt[a][b] * t[b]).sum::<f64>();
+    }
+    (rt, inv, ti)
+}
+
+fn percentile(mut v: Vec<f64>, p: f64) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * p).round() as usize]
+}
+
+/// Reference landmark → (barycentric location on the reference surface, surface point).
+fn locate(reference: &TriangleMesh, p: [f64; 3]) -> (Vec<(u32, f64)>, [f64; 3]) {
+    let (_, tri, _) = reference.closest_point(p);
+    let [a, b, c] = reference.triangles[tri as usize];
+    let pos = &reference.positions;
+    let (q, w) = point_triangle_closest(p, pos[a as usize], pos[b as usize], pos[c as usize]);
+    (vec![(a, w[0]), (b, w[1]), (c, w[2])], q)
+}
+
+pub fn register(input: &Input, opts: &Options) -> Result<Registration> {
+    let t0 = Instant::now();
+    let gp = input.model;
+    // 1. Landmarks in common, by id.
+    let pairs: Vec<(&Landmark, &Landmark)> = input
+        .target_landmarks
+        .iter()
+        .filter_map(|t| {
+            input
+                .reference_landmarks
+                .iter()
+                .find(|r| r.id == t.id)
+                .map(|r| (r, t))
+        })
+        .collect();
+    if pairs.len() < 3 {
+        return Err(Error::msg(format!(
+            "only {} target landmarks match reference landmark ids; at least 3 are needed for the alignment",
+            pairs.len()
+        )));
+    }
+    // 2. Similarity from reference to target; the target is registered in the reference frame.
+    let from: Vec<[f64; 3]> = pairs.iter().map(|(r, _)| r.point).collect();
+    let to: Vec<[f64; 3]> = pairs.iter().map(|(_, t)| t.point).collect();
+    let to_target = similarity(&from, &to)?;
+    let to_ref = invert(&to_target);
+    let target_ref = input.target.transformed(|p| apply(&to_ref, p));
+    let target = Target::new(&target_ref)?;
+    let gpu = ClosestPointGpu::auto(&target)?;
+    let backend = gpu.as_ref().map_or("CPU".to_string(), |g| g.describe());
+    let surface = Surface {
+        target: &target,
+        gpu: gpu.as_ref(),
+    };
+
+    // 3. Landmark observations (deformations in the reference frame).
+    let mut landmark_obs = Vec::new();
+    for (r, t) in &pairs {
+        let (at, q) = locate(&gp.reference, r.point);
+        let y = apply(&to_ref, t.point);
+        let var = (opts.landmark_noise)(&r.id);
+        landmark_obs.push(Observation {
+            at,
+            value: [y[0] - q[0], y[1] - q[1], y[2] - q[2]],
+            noise: isotropic(var),
+        });
+    }
+
+    // 4. The data-term points: a fixed random subset of the reference vertices.
+    let n = gp.n_points();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(opts.seed);
+    let mut chosen: Vec<u32> = if n > opts.max_points {
+        sample(&mut rng, n, opts.max_points)
+            .into_iter()
+            .map(|i| i as u32)
+            .collect()
+    } else {
+        (0..n as u32).collect()
+    };
+    chosen.sort_unstable();
+    let exempt: Vec<bool> = {
+        let centres: Vec<[f64; 3]> = opts
+            .hole_exempt_landmarks
+            .iter()
+            .filter_map(|id| {
+                input
+                    .reference_landmarks
+                    .iter()
+                    .find(|l| &l.id == id)
+                    .map(|l| l.point)
+            })
+            .collect();
+        chosen
+            .iter()
+            .map(|&v| {
+                let p = gp.reference.positions[v as usize];
+                centres.iter().any(|c| {
+                    (0..3).map(|a| (p[a] - c[a]).powi(2)).sum::<f64>()
+                        < opts.hole_exempt_radius.powi(2)
+                })
+            })
+            .collect()
+    };
+    let points = ModelPoints::new(gp, chosen);
+    let line_points: Vec<(String, u32)> = input
+        .lines
+        .map(|(rl, tl)| {
+            rl.iter()
+                .filter(|(name, _)| tl.contains_key(*name))
+                .flat_map(|(name, vs)| vs.iter().map(move |&v| (name.clone(), v)))
+                .collect()
+        })
+        .unwrap_or_default();
+    let line_model = ModelPoints::new(gp, line_points.iter().map(|(_, v)| *v).collect());
+
+    let mut alpha = vec![0.0; gp.rank()];
+    let mut post: CoefficientPosterior;
+    let mut reports = Vec::new();
+    let mut landmark_post = Some(gp.coefficient_posterior(&landmark_obs)?);
+    // Start from the landmark posterior's mean.
+    alpha.clone_from(&landmark_post.as_ref().expect("set above").mean);
+    for level in &opts.levels {
+        let tl = Instant::now();
+        // Line landmarks: pin each reference line vertex to its closest point on the target line.
+        post = if line_points.is_empty() {
+            landmark_post.take().unwrap_or_else(|| {
+                gp.coefficient_posterior(&landmark_obs)
+                    .expect("decomposed before")
+            })
+        } else {
+            let (_, tlines) = input.lines.expect("line points come from lines");
+            let current = line_model.positions(&alpha);
+            let mut obs = landmark_obs.clone();
+            for ((name, v), y) in line_points.iter().zip(&current) {
+                let line: Vec<[f64; 3]> = tlines[name].iter().map(|&p| apply(&to_ref, p)).collect();
+                let c = closest_on_polyline(*y, &line);
+                let x = gp.reference.positions[*v as usize];
+                obs.push(Observation {
+                    at: vec![(*v, 1.0)],
+                    value: [c[0] - x[0], c[1] - x[1], c[2] - x[2]],
+                    noise: isotropic(opts.line_noise),
+                });
+            }
+            gp.coefficient_posterior(&obs)?
+        };
+        let beta0 = post.beta_for(&alpha);
+        // Masks: outliers (beyond the level's threshold) and holes (close to the target boundary).
+        let positions = points.positions(&post.alpha(&beta0));
+        let closest = surface.closest(&positions)?;
+        let mask: Vec<bool> = closest
+            .iter()
+            .zip(&exempt)
+            .map(|(c, &ex)| {
+                let outlier = level.outlier_threshold.is_some_and(|t| c.distance > t);
+                let hole = !ex && c.boundary_distance <= opts.hole_distance;
+                !outlier && !hole
+            })
+            .collect();
+        if !mask.iter().any(|m| *m) {
+            return Err(Error::msg(
+                "every model point was rejected as an outlier or hole: check the landmarks",
+            ));
+        }
+        let lopts = lbfgs::Options {
+            memory: 10,
+            max_iterations: level.iterations,
+            ..lbfgs::Options::default()
+        };
+        let mut failure = None;
+        let out = lbfgs::minimize(beta0, &lopts, |beta| {
+            match evaluate(
+                &points,
+                &post,
+                beta,
+                &mask,
+                &surface,
+                level.regularization,
+                opts.huber_k,
+            ) {
+                Ok(e) => (e.value, e.grad_beta),
+                Err(e) => {
+                    failure = Some(e);
+                    (f64::NAN, vec![0.0; beta.len()])
+                }
+            }
+        });
+        if let Some(e) = failure {
+            return Err(e);
+        }
+        alpha = post.alpha(&out.x);
+        let e = evaluate(
+            &points,
+            &post,
+            &out.x,
+            &mask,
+            &surface,
+            level.regularization,
+            opts.huber_k,
+        )?;
+        let used: Vec<f64> = e
+            .closest
+            .iter()
+            .zip(&mask)
+            .filter(|(_, m)| **m)
+            .map(|(c, _)| c.distance)
+            .collect();
+        reports.push(LevelReport {
+            regularization: level.regularization,
+            outlier_threshold: level.outlier_threshold,
+            cost: out.value,
+            points_used: used.len(),
+            mean_distance: used.iter().sum::<f64>() / used.len() as f64,
+            p95_distance: percentile(used, 0.95),
+            iterations: out.iterations,
+            seconds: tl.elapsed().as_secs_f64(),
+        });
+    }
+
+    // 5. The full registered mesh, back in the target's coordinates, and its distances.
+    let u = gp.instance(&alpha);
+    let registered_ref = gp.warp(&u);
+    let mesh = registered_ref.transformed(|p| apply(&to_target, p));
+    let target_orig = Target::new(input.target)?;
+    let gpu_orig = ClosestPointGpu::auto(&target_orig)?;
+    let distances: Vec<f64> = Surface {
+        target: &target_orig,
+        gpu: gpu_orig.as_ref(),
+    }
+    .closest(&mesh.positions)?
+    .iter()
+    .map(|c| c.distance)
+    .collect();
+    let report = Report {
+        landmarks_used: pairs.len(),
+        similarity_scale: to_target.1,
+        levels: reports,
+        mean_distance: distances.iter().sum::<f64>() / distances.len() as f64,
+        p95_distance: percentile(distances.clone(), 0.95),
+        seconds: t0.elapsed().as_secs_f64(),
+        backend,
+    };
+    Ok(Registration {
+        mesh,
+        distances,
+        alpha,
+        report,
+    })
+}

@@ -1,0 +1,13 @@
+//! Registration (paper Algorithm 1): fit a low-rank GP face model to a target surface by MAP
+//! estimation of its coefficients, with landmark and line-landmark posteriors and a schedule of
+//! decreasing regularisation with outlier and hole rejection.
+
+pub mod algorithm;
+pub mod closest_point;
+pub mod huber;
+pub mod lbfgs;
+pub mod lines;
+pub mod objective;
+pub mod schedule;
+
+pub use algorithm::{register, Input, Options, Registration, Report};

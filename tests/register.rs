@@ -1,0 +1,163 @@
+//! Algorithm 1 end to end on synthetic faces with known correspondence.
+
+mod common;
+
+use facemorph::gp::{LowRankGp, Stop};
+use facemorph::gpu::kernel_matrix::Backend;
+use facemorph::kernel::Kernel;
+use facemorph::landmarks::Landmark;
+use facemorph::register::{register, Input, Options};
+use rand::SeedableRng;
+
+fn model() -> LowRankGp {
+    let mesh = common::symmetric_grid(30, 80.0);
+    let k = 64.0 * Kernel::bspline(-5) + 16.0 * Kernel::bspline(-4);
+    LowRankGp::pivoted_cholesky(
+        &k,
+        &mesh,
+        Stop {
+            max_rank: 150,
+            variance: 1.0,
+        },
+        Backend::Auto,
+        |_| {},
+    )
+    .unwrap()
+    .0
+}
+
+fn landmarks_at(mesh: &facemorph::mesh::TriangleMesh, ids: &[usize]) -> Vec<Landmark> {
+    ids.iter()
+        .map(|&v| Landmark {
+            id: format!("v{v}"),
+            point: mesh.positions[v],
+            noise: None,
+        })
+        .collect()
+}
+
+#[test]
+fn recovers_a_sample_of_its_own_prior_under_a_similarity() {
+    let gp = model();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(4);
+    let truth = gp.warp(&gp.sample(&mut rng));
+    // Move the target: rotate 20° about y, scale to centimetres, shift.
+    let (c, s) = (20f64.to_radians().cos(), 20f64.to_radians().sin());
+    let target = truth.transformed(|p| {
+        [
+            0.1 * (c * p[0] + s * p[2]) + 3.0,
+            0.1 * p[1] - 1.0,
+            0.1 * (-s * p[0] + c * p[2]) + 7.0,
+        ]
+    });
+    let ids = [0, 29, 870, 899, 465, 300, 610];
+    let ref_lms = landmarks_at(&gp.reference, &ids);
+    let tgt_lms = landmarks_at(&target, &ids);
+    let opts = Options {
+        hole_distance: 0.0,
+        ..Options::default()
+    };
+    let r = register(
+        &Input {
+            model: &gp,
+            reference_landmarks: &ref_lms,
+            target: &target,
+            target_landmarks: &tgt_lms,
+            lines: None,
+        },
+        &opts,
+    )
+    .unwrap();
+    let mean_dist = r.distances.iter().sum::<f64>() / r.distances.len() as f64;
+    assert!(
+        mean_dist < 0.01,
+        "mean distance {mean_dist} cm; report {:?}",
+        r.report
+    );
+    // The surface constrains only the normal direction; the landmarks pin the tangential one.
+    for &v in &ids {
+        let e = (0..3)
+            .map(|k| (r.mesh.positions[v][k] - target.positions[v][k]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!(e < 0.1, "landmark vertex {v} is {e} cm from its target");
+    }
+    assert_eq!(r.report.levels.len(), 6);
+    assert!((r.report.similarity_scale - 0.1).abs() < 0.01);
+}
+
+#[test]
+fn drops_holes_and_outlier_spikes() {
+    let gp = model();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(8);
+    let truth = gp.warp(&gp.sample(&mut rng));
+    // Cut a hole in the target and add spikes: registration must not be pulled into either.
+    let mut target = truth.clone();
+    let hole: Vec<bool> = target
+        .positions
+        .iter()
+        .map(|p| (p[0] - 20.0).powi(2) + (p[1] - 10.0).powi(2) < 15f64.powi(2))
+        .collect();
+    target
+        .triangles
+        .retain(|t| !t.iter().any(|&v| hole[v as usize]));
+    for (i, p) in target.positions.iter_mut().enumerate() {
+        if i % 97 == 5 && !hole[i] {
+            p[2] += 25.0;
+        }
+    }
+    let ids = [0, 29, 870, 899, 465, 300, 610];
+    let ref_lms = landmarks_at(&gp.reference, &ids);
+    let tgt_lms = landmarks_at(&truth, &ids);
+    let r = register(
+        &Input {
+            model: &gp,
+            reference_landmarks: &ref_lms,
+            target: &target,
+            target_landmarks: &tgt_lms,
+            lines: None,
+        },
+        &Options {
+            hole_distance: 3.0,
+            ..Options::default()
+        },
+    )
+    .unwrap();
+    // Distance of each registered vertex to the true (complete, spike-free) surface.
+    let truth_surface = facemorph::register::closest_point::Target::new(&truth).unwrap();
+    let err: Vec<f64> = truth_surface
+        .closest_all(&r.mesh.positions)
+        .iter()
+        .map(|c| c.distance)
+        .collect();
+    let in_hole: f64 = err
+        .iter()
+        .zip(&hole)
+        .filter(|(_, h)| **h)
+        .map(|(e, _)| e)
+        .sum::<f64>()
+        / hole.iter().filter(|h| **h).count() as f64;
+    // Away from the hole and the outer border (both are target boundary, where points are dropped).
+    let inner = |v: usize| (2..28).contains(&(v % 30)) && (2..28).contains(&(v / 30));
+    let away: Vec<f64> = err
+        .iter()
+        .enumerate()
+        .filter(|(v, _)| !hole[*v] && inner(*v))
+        .map(|(_, e)| *e)
+        .collect();
+    let elsewhere = away.iter().sum::<f64>() / away.len() as f64;
+    assert!(
+        elsewhere < 0.2,
+        "mean distance to the true surface away from the hole {elsewhere} mm"
+    );
+    assert!(
+        in_hole < 2.0,
+        "mean distance to the true surface inside the hole {in_hole} mm (the prior should fill it)"
+    );
+    let last = r.report.levels.last().unwrap();
+    assert!(
+        last.points_used < gp.n_points() - 40,
+        "holes and spikes were not dropped: {} points used",
+        last.points_used
+    );
+}
