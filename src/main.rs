@@ -102,6 +102,49 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
+    /// Register the model to every target (Algorithm 1): a folder of meshes with landmark files of
+    /// the same stem (and optional <stem>.lines.json), or a manifest of `mesh,landmarks[,lines]`.
+    Register {
+        /// The prior (or any low-rank model) to fit, statismo .h5.
+        #[arg(long)]
+        prior: PathBuf,
+        /// Landmarks on the model's reference, matched to the targets' by id.
+        #[arg(long)]
+        reference_landmarks: PathBuf,
+        /// Line landmarks on the reference ({"name": [[x, y, z], …]}), matched to targets' by name.
+        #[arg(long)]
+        reference_lines: Option<PathBuf>,
+        /// Folder or manifest of targets.
+        #[arg(long)]
+        targets: PathBuf,
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Skip targets whose results already exist (after a killed or partial run).
+        #[arg(long)]
+        resume: bool,
+        /// Process only targets i, i+n, i+2n, … (e.g. a SLURM array's task id / count).
+        #[arg(long)]
+        shard: Option<String>,
+        /// At most this many model points in the data term (a fixed random subset).
+        #[arg(long, default_value_t = 20000)]
+        max_points: usize,
+        /// L-BFGS iterations per level of the schedule.
+        #[arg(long, default_value_t = 20)]
+        iterations: usize,
+        /// Drop points whose closest target point is within this distance (mm) of a hole or border.
+        #[arg(long, default_value_t = 8.0)]
+        hole_distance: f64,
+        /// Skip the comparison pictures.
+        #[arg(long)]
+        no_pictures: bool,
+    },
+    /// Give a landmark file's points new ids, in file order ("0-16,36-47,…" ranges or names).
+    Relabel {
+        input: PathBuf,
+        output: PathBuf,
+        #[arg(long)]
+        ids: String,
+    },
     /// Describe a model (.h5), mesh (.ply/.obj) or landmark file.
     Info { file: PathBuf },
     /// Normalise the example reference face: millimetres, mirror plane at x = 0, y up, z out.
@@ -186,6 +229,36 @@ fn main() -> ExitCode {
             noise,
             output,
         } => cli::posterior::run(&model, &landmarks, &targets, noise, &output),
+        Command::Register {
+            prior,
+            reference_landmarks,
+            reference_lines,
+            targets,
+            output,
+            resume,
+            shard,
+            max_points,
+            iterations,
+            hole_distance,
+            no_pictures,
+        } => {
+            let mut options = facemorph::register::Options { max_points, hole_distance, ..Default::default() };
+            for l in &mut options.levels {
+                l.iterations = iterations;
+            }
+            cli::register::run(&cli::register::BatchArgs {
+                prior,
+                reference_landmarks,
+                reference_lines,
+                targets,
+                output,
+                resume,
+                shard,
+                options,
+                pictures: !no_pictures,
+            })
+        }
+        Command::Relabel { input, output, ids } => cli::relabel::run(&input, &output, &ids),
         Command::Info { file } => cli::info::run(&file),
         Command::PrepareReference {
             template,

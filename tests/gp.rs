@@ -334,7 +334,11 @@ fn coefficient_posterior_equals_the_rotated_posterior() {
     let (gp, _) = build(&k, &mesh, 120);
     let obs: Vec<Observation> = [(5u32, [2.0, 0.0, -1.0]), (44, [0.5, 3.0, 0.0])]
         .iter()
-        .map(|&(v, value)| Observation { at: vec![(v, 1.0)], value, noise: isotropic(0.2) })
+        .map(|&(v, value)| Observation {
+            at: vec![(v, 1.0)],
+            value,
+            noise: isotropic(0.2),
+        })
         .collect();
     let full = gp.posterior(&obs).unwrap();
     let cp = gp.coefficient_posterior(&obs).unwrap();
@@ -358,9 +362,18 @@ fn coefficient_posterior_equals_the_rotated_posterior() {
             let row = 3 * v + a;
             let var: f64 = cols
                 .iter()
-                .map(|c| (0..r).map(|k| gp.phi(k)[row] as f64 * gp.variance[k].sqrt() * c[k]).sum::<f64>().powi(2))
+                .map(|c| {
+                    (0..r)
+                        .map(|k| gp.phi(k)[row] as f64 * gp.variance[k].sqrt() * c[k])
+                        .sum::<f64>()
+                        .powi(2)
+                })
                 .sum();
-            assert!((var - fv[v][a]).abs() < 1e-4 * fv[v][a].max(1e-3), "vertex {v}: {var} vs {}", fv[v][a]);
+            assert!(
+                (var - fv[v][a]).abs() < 1e-4 * fv[v][a].max(1e-3),
+                "vertex {v}: {var} vs {}",
+                fv[v][a]
+            );
         }
     }
     // β for a given α round-trips.

@@ -38,7 +38,11 @@ pub struct CoefficientPosterior {
 impl CoefficientPosterior {
     /// The prior itself: α = β.
     pub fn identity(rank: usize) -> Self {
-        CoefficientPosterior { mean: vec![0.0; rank], u: Mat::zeros(rank, 0), c: Vec::new() }
+        CoefficientPosterior {
+            mean: vec![0.0; rank],
+            u: Mat::zeros(rank, 0),
+            c: Vec::new(),
+        }
     }
 
     fn apply_l(&self, v: &[f64]) -> Vec<f64> {
@@ -54,7 +58,11 @@ impl CoefficientPosterior {
 
     /// α for β.
     pub fn alpha(&self, beta: &[f64]) -> Vec<f64> {
-        self.apply_l(beta).iter().zip(&self.mean).map(|(a, m)| a + m).collect()
+        self.apply_l(beta)
+            .iter()
+            .zip(&self.mean)
+            .map(|(a, m)| a + m)
+            .collect()
     }
 
     /// ∂f/∂β from ∂f/∂α (L is symmetric).
@@ -120,8 +128,14 @@ impl LowRankGp {
         };
         let s = svd.S().column_vector();
         let k = s.nrows();
-        let c = (0..k).map(|j| 1.0 - (1.0 - (s[j] * s[j]).min(1.0)).sqrt()).collect();
-        Ok(CoefficientPosterior { mean: (0..self.rank()).map(|i| mean[(i, 0)]).collect(), u: svd.U().to_owned(), c })
+        let c = (0..k)
+            .map(|j| 1.0 - (1.0 - (s[j] * s[j]).min(1.0)).sqrt())
+            .collect();
+        Ok(CoefficientPosterior {
+            mean: (0..self.rank()).map(|i| mean[(i, 0)]).collect(),
+            u: svd.U().to_owned(),
+            c,
+        })
     }
 
     fn check_observations(&self, obs: &[Observation]) -> Result<()> {
@@ -129,7 +143,11 @@ impl LowRankGp {
             if o.at.iter().any(|(v, _)| *v as usize >= self.n_points()) {
                 crate::bail!("observation {l} refers to a vertex outside the model");
             }
-            if o.value.iter().chain(o.noise.iter().flatten()).any(|v| !v.is_finite()) {
+            if o.value
+                .iter()
+                .chain(o.noise.iter().flatten())
+                .any(|v| !v.is_finite())
+            {
                 crate::bail!("observation {l} has a non-finite value or noise");
             }
         }

@@ -2,6 +2,7 @@
 //! dispatch and its CPU twin side by side; when no Vulkan device exists the twin runs and a warning
 //! says so once.
 
+pub mod closest_point;
 pub mod kernel_matrix;
 pub mod probe;
 

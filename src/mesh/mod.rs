@@ -86,6 +86,11 @@ impl TriangleMesh {
         std::fs::write(path, bytes).map_err(|e| Error::file(path, e))
     }
 
+    /// Binary little-endian PLY bytes, for callers that place the file themselves.
+    pub fn to_ply_bytes(&self) -> Vec<u8> {
+        ply::write(self, ply::WriteFormat::BinaryLittleEndian)
+    }
+
     pub fn write_ply_ascii(&self, path: &Path) -> Result<()> {
         self.validate().map_err(|e| Error::file(path, e))?;
         let bytes = ply::write(self, ply::WriteFormat::Ascii);

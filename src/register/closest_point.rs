@@ -118,8 +118,22 @@ impl Target {
     }
 
     /// Exact closest point on the target (nearest-first BVH traversal, f64).
+    ///
+    /// A query with a NaN or infinite coordinate (or so far away that squared distances overflow)
+    /// finds no triangle: it gets `triangle = u32::MAX`, `point = p`, and a NaN or +inf distance.
     pub fn closest(&self, p: [f64; 3]) -> Closest {
         let (slot, q, bary, d2) = self.nearest_slot(p);
+        if slot == u32::MAX {
+            let d = p.iter().map(|v| v.abs()).sum::<f64>();
+            return Closest {
+                point: p,
+                triangle: u32::MAX,
+                bary: [f64::NAN; 3],
+                distance: if d.is_nan() { d } else { f64::INFINITY },
+                on_boundary: false,
+                boundary_distance: f64::NAN,
+            };
+        }
         self.make(self.flat.triangles[slot as usize], q, bary, d2.sqrt())
     }
 

@@ -474,7 +474,7 @@ fn glyph(c: char) -> [u8; 7] {
 }
 
 /// Write `text` on a light box in the top-left corner of the cell at (x0, y0), clipped to it.
-fn draw_label(img: &mut RgbImage, x0: u32, y0: u32, cell: u32, text: &str) {
+pub fn draw_label(img: &mut RgbImage, x0: u32, y0: u32, cell: u32, text: &str) {
     if text.is_empty() {
         return;
     }
