@@ -73,6 +73,35 @@ enum Command {
         /// Where kernel entries are evaluated.
         #[arg(long, value_enum, default_value = "auto")]
         backend: BackendArg,
+        /// Folder of expression shapes in the reference topology (from `expression-fields`): adds
+        /// their sample covariance to the prior, the core expression prior.
+        #[arg(long)]
+        expressions: Option<PathBuf>,
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// Expression shapes on the reference from a blendshape rig in another topology: register the
+    /// reference to the rig's neutral and transfer each expression's displacement.
+    ExpressionFields {
+        #[arg(long)]
+        prior: PathBuf,
+        #[arg(long)]
+        reference_landmarks: PathBuf,
+        /// The rig's neutral mesh.
+        #[arg(long)]
+        neutral: PathBuf,
+        /// Landmarks on the neutral, matched to the reference's by id…
+        #[arg(long)]
+        landmarks: Option<PathBuf>,
+        /// …or the neutral's vertex indices of landmarks "0", "1", … (ranges allowed).
+        #[arg(long)]
+        landmark_vertices: Option<String>,
+        /// Folder of expression meshes in the neutral's topology.
+        #[arg(long)]
+        expressions: PathBuf,
+        /// Use only these vertices of the rig (e.g. the face area, "0-9408" for ICT FaceKit).
+        #[arg(long)]
+        keep_vertices: Option<String>,
         #[arg(short, long)]
         output: PathBuf,
     },
@@ -159,6 +188,33 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
+    /// Synthetic targets with known truth from the ICT FaceKit model: meshes (mm), 68 iBUG landmarks
+    /// and <name>.truth.json (identity coefficients, expression weights, holes).
+    IctTargets {
+        /// The extracted ICT FaceKit folder (ict_facekit/ from ict-facekit.tar.xz).
+        #[arg(long)]
+        facekit: PathBuf,
+        #[arg(short, default_value_t = 20)]
+        n: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// How many targets get a hole (10–15 mm radius) and vertex noise.
+        #[arg(long, default_value_t = 4)]
+        holes: usize,
+        /// σ (mm) of the Gaussian vertex noise on the holed targets.
+        #[arg(long, default_value_t = 0.1)]
+        noise: f64,
+        /// Crop to FaceKit vertices 0..N (9409: the full face area; 6706: the narrow one).
+        #[arg(long, default_value_t = facemorph::cli::ict::FACE_VERTICES)]
+        face_vertices: usize,
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// Evaluate a folder of registrations (the output of `register`).
+    Eval {
+        #[command(subcommand)]
+        what: EvalWhat,
+    },
     /// Benchmarks that print timings and ratios against the CPU twin.
     Bench {
         #[command(subcommand)]
@@ -167,7 +223,50 @@ enum Command {
 }
 
 #[derive(Subcommand)]
+enum EvalWhat {
+    /// Landmark distances per face region (the paper's Table I): reference landmarks carried to
+    /// each registration vs. the target's landmarks of the same id. Writes OUT/eval-landmarks.json.
+    Landmarks {
+        /// The registration output folder (register -o).
+        #[arg(long)]
+        registrations: PathBuf,
+        /// The targets registered (folder or manifest, as given to register).
+        #[arg(long)]
+        targets: PathBuf,
+        #[arg(long)]
+        reference_landmarks: PathBuf,
+        /// The prior registered with (its representer is the reference), or the reference mesh.
+        #[arg(long)]
+        prior: PathBuf,
+    },
+    /// Per-vertex error against known correspondence: TRUTH/<name>.ply in the reference topology.
+    /// Writes OUT/eval-correspondence.json.
+    Correspondence {
+        #[arg(long)]
+        registrations: PathBuf,
+        #[arg(long)]
+        truth: PathBuf,
+    },
+}
+
+#[derive(Subcommand)]
 enum BenchWhat {
+    /// Algorithm 1 at ~10k and full resolution with a rank-1000 face prior, GPU and CPU twin.
+    Register {
+        #[arg(long, default_value = "data/example/reference.ply")]
+        reference: PathBuf,
+        #[arg(long, default_value = "data/example/reference.json")]
+        landmarks: PathBuf,
+        #[arg(long, default_value = "assets/face-prior.toml")]
+        config: PathBuf,
+        #[arg(long, default_value_t = 1000)]
+        rank: usize,
+        #[arg(long, value_delimiter = ',', default_value = "10000,1000000")]
+        sizes: Vec<usize>,
+        /// Internal: run one measurement on this prior.
+        #[arg(long, hide = true)]
+        one_prior: Option<PathBuf>,
+    },
     /// The face prior to rank 1000 at ~10k and full resolution, GPU and CPU twin.
     Prior {
         #[arg(long, default_value = "data/example/reference.ply")]
@@ -192,6 +291,26 @@ enum BenchWhat {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let r = match cli.command {
+        Command::Bench {
+            what:
+                BenchWhat::Register {
+                    reference,
+                    landmarks,
+                    config,
+                    rank,
+                    sizes,
+                    one_prior,
+                },
+        } => match one_prior {
+            Some(p) => cli::bench::register_one(&p, &landmarks),
+            None => cli::bench::register_bench(&cli::bench::BenchArgs {
+                reference,
+                landmarks: Some(landmarks),
+                config,
+                rank,
+                sizes,
+            }),
+        },
         Command::Prior {
             reference,
             landmarks,
@@ -201,6 +320,7 @@ fn main() -> ExitCode {
             method,
             inducing,
             backend,
+            expressions,
             output,
         } => {
             let o = cli::prior::Options {
@@ -213,6 +333,7 @@ fn main() -> ExitCode {
                 inducing,
                 backend: backend.into(),
                 quiet: false,
+                expressions,
             };
             cli::prior::run(&o, &output)
         }
@@ -242,7 +363,11 @@ fn main() -> ExitCode {
             hole_distance,
             no_pictures,
         } => {
-            let mut options = facemorph::register::Options { max_points, hole_distance, ..Default::default() };
+            let mut options = facemorph::register::Options {
+                max_points,
+                hole_distance,
+                ..Default::default()
+            };
             for l in &mut options.levels {
                 l.iterations = iterations;
             }
@@ -259,7 +384,68 @@ fn main() -> ExitCode {
             })
         }
         Command::Relabel { input, output, ids } => cli::relabel::run(&input, &output, &ids),
+        Command::ExpressionFields {
+            prior,
+            reference_landmarks,
+            neutral,
+            landmarks,
+            landmark_vertices,
+            expressions,
+            keep_vertices,
+            output,
+        } => cli::expressions::run(&cli::expressions::Args {
+            prior,
+            reference_landmarks,
+            neutral,
+            landmarks,
+            landmark_vertices,
+            expressions,
+            keep_vertices,
+            output,
+            options: Default::default(),
+        }),
         Command::Info { file } => cli::info::run(&file),
+        Command::IctTargets {
+            facekit,
+            n,
+            seed,
+            holes,
+            noise,
+            face_vertices,
+            output,
+        } => cli::ict::run(&cli::ict::Args {
+            facekit,
+            options: cli::ict::GenOptions {
+                n,
+                seed,
+                holes,
+                noise,
+            },
+            face_vertices,
+            output,
+        }),
+        Command::Eval {
+            what:
+                EvalWhat::Landmarks {
+                    registrations,
+                    targets,
+                    reference_landmarks,
+                    prior,
+                },
+        } => cli::eval::landmarks(&cli::eval::LandmarkArgs {
+            registrations,
+            targets,
+            reference_landmarks,
+            prior,
+        })
+        .map(|_| ()),
+        Command::Eval {
+            what:
+                EvalWhat::Correspondence {
+                    registrations,
+                    truth,
+                },
+        } => cli::eval::correspondence(&registrations, &truth).map(|_| ()),
         Command::PrepareReference {
             template,
             landmarks,

@@ -8,21 +8,46 @@ use image::RgbImage;
 /// Distance heat map: blue (0) → green → yellow → red (≥ `max`).
 pub fn heat(d: f64, max: f64) -> [f32; 3] {
     let t = (d / max).clamp(0.0, 1.0) as f32;
-    let stops = [[0.1, 0.2, 0.9], [0.1, 0.8, 0.3], [0.95, 0.9, 0.1], [0.9, 0.1, 0.1]];
+    let stops = [
+        [0.1, 0.2, 0.9],
+        [0.1, 0.8, 0.3],
+        [0.95, 0.9, 0.1],
+        [0.9, 0.1, 0.1],
+    ];
     let x = t * 3.0;
     let i = (x.floor() as usize).min(2);
     let f = x - i as f32;
     let (a, b) = (stops[i], stops[i + 1]);
-    [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]), a[2] + f * (b[2] - a[2])]
+    [
+        a[0] + f * (b[0] - a[0]),
+        a[1] + f * (b[1] - a[1]),
+        a[2] + f * (b[2] - a[2]),
+    ]
 }
 
 /// PNG bytes: target (grey) | registration (heat map of `distances`, 0 … 2 mm) and a colour bar.
-pub fn comparison_png(target: &TriangleMesh, registered: &TriangleMesh, distances: &[f64]) -> Result<Vec<u8>> {
+pub fn comparison_png(
+    target: &TriangleMesh,
+    registered: &TriangleMesh,
+    distances: &[f64],
+) -> Result<Vec<u8>> {
     let size = 480;
     let max = 2.0;
     let colours: Vec<[f32; 3]> = distances.iter().map(|&d| heat(d, max)).collect();
-    let left = render(&target.positions, &target.triangles, None, size, &View::default());
-    let right = render(&registered.positions, &registered.triangles, Some(&colours), size, &View::default());
+    let left = render(
+        &target.positions,
+        &target.triangles,
+        None,
+        size,
+        &View::default(),
+    );
+    let right = render(
+        &registered.positions,
+        &registered.triangles,
+        Some(&colours),
+        size,
+        &View::default(),
+    );
     let bar_h = 40;
     let mut img = RgbImage::from_pixel(2 * size, size + bar_h, image::Rgb(BACKGROUND));
     image::imageops::overlay(&mut img, &left, 0, 0);
@@ -38,6 +63,7 @@ pub fn comparison_png(target: &TriangleMesh, registered: &TriangleMesh, distance
     draw_label(&mut img, 4, size + 22, 160, "0 mm");
     draw_label(&mut img, 2 * size - 40, size + 22, 160, "2 mm");
     let mut out = std::io::Cursor::new(Vec::new());
-    img.write_to(&mut out, image::ImageFormat::Png).map_err(|e| Error::msg(format!("PNG encoding failed: {e}")))?;
+    img.write_to(&mut out, image::ImageFormat::Png)
+        .map_err(|e| Error::msg(format!("PNG encoding failed: {e}")))?;
     Ok(out.into_inner())
 }

@@ -5,6 +5,7 @@ use crate::error::{Error, Result};
 use crate::gp::{pivoted_cholesky::Progress, BuildReport, LowRankGp, Stop};
 use crate::gpu::kernel_matrix::Backend;
 use crate::kernel::config::PriorConfig;
+use crate::kernel::{Kernel, SampleFields};
 use crate::landmarks;
 use crate::mesh::TriangleMesh;
 use crate::model::statismo::ModelInfo;
@@ -31,6 +32,9 @@ pub struct Options {
     pub inducing: Option<usize>,
     pub backend: Backend,
     pub quiet: bool,
+    /// Expression shapes on the reference: adds their sample-covariance kernel (the core expression
+    /// prior, paper eq. 19).
+    pub expressions: Option<PathBuf>,
 }
 
 /// Build the prior (no file written); used by the command and the benchmark.
@@ -51,9 +55,14 @@ pub fn build(o: &Options) -> Result<(LowRankGp, BuildReport, String)> {
         }
         None => None,
     };
-    let kernel = cfg
+    let mut kernel = cfg
         .kernel(lms.as_deref())
         .map_err(|e| e.in_file(&o.config))?;
+    if let Some(dir) = &o.expressions {
+        let fields = super::expressions::read_fields(dir, &mesh)?;
+        let ssm = SampleFields::from_fields(&fields).map_err(|e| e.in_file(dir))?;
+        kernel = kernel + Kernel::SampleCovariance(std::sync::Arc::new(ssm));
+    }
     if let Some(v) = o.variance {
         if !(v > 0.0 && v <= 1.0) {
             crate::bail!("--variance must be a fraction in (0, 1], got {v}");

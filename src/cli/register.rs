@@ -39,14 +39,28 @@ pub fn discover(targets: &Path) -> Result<Vec<TargetFiles>> {
             .collect();
         entries.sort();
         for mesh in &entries {
-            let ext = mesh.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default();
+            let ext = mesh
+                .extension()
+                .map(|e| e.to_string_lossy().to_lowercase())
+                .unwrap_or_default();
             if !MESH_EXT.contains(&ext.as_str()) {
                 continue;
             }
-            let stem = mesh.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
-            let landmarks = LANDMARK_EXT.iter().map(|e| targets.join(format!("{stem}.{e}"))).find(|p| p.is_file());
+            let stem = mesh
+                .file_stem()
+                .map(|s| s.to_string_lossy().to_string())
+                .unwrap_or_default();
+            let landmarks = LANDMARK_EXT
+                .iter()
+                .map(|e| targets.join(format!("{stem}.{e}")))
+                .find(|p| p.is_file());
             let l = targets.join(format!("{stem}.lines.json"));
-            out.push(TargetFiles { name: stem, mesh: mesh.clone(), landmarks, lines: l.is_file().then_some(l) });
+            out.push(TargetFiles {
+                name: stem,
+                mesh: mesh.clone(),
+                landmarks,
+                lines: l.is_file().then_some(l),
+            });
         }
     } else {
         let text = std::fs::read_to_string(targets).map_err(|e| Error::file(targets, e))?;
@@ -58,7 +72,10 @@ pub fn discover(targets: &Path) -> Result<Vec<TargetFiles>> {
             }
             let f: Vec<&str> = line.split(',').map(str::trim).collect();
             let mesh = base.join(f[0]);
-            let name = mesh.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| format!("target{i}"));
+            let name = mesh
+                .file_stem()
+                .map(|s| s.to_string_lossy().to_string())
+                .unwrap_or_else(|| format!("target{i}"));
             out.push(TargetFiles {
                 name,
                 mesh,
@@ -70,7 +87,10 @@ pub fn discover(targets: &Path) -> Result<Vec<TargetFiles>> {
     let mut seen = std::collections::HashSet::new();
     for t in &out {
         if !seen.insert(&t.name) {
-            return Err(Error::file(targets, format!("two targets are named '{}'; names must be unique", t.name)));
+            return Err(Error::file(
+                targets,
+                format!("two targets are named '{}'; names must be unique", t.name),
+            ));
         }
     }
     if out.is_empty() {
@@ -81,9 +101,16 @@ pub fn discover(targets: &Path) -> Result<Vec<TargetFiles>> {
 
 /// `i/n` → (i, n).
 pub fn parse_shard(s: &str) -> Result<(usize, usize)> {
-    let bad = || Error::msg(format!("--shard must look like i/n with 0 <= i < n, got '{s}'"));
+    let bad = || {
+        Error::msg(format!(
+            "--shard must look like i/n with 0 <= i < n, got '{s}'"
+        ))
+    };
     let (a, b) = s.split_once('/').ok_or_else(bad)?;
-    let (i, n): (usize, usize) = (a.trim().parse().map_err(|_| bad())?, b.trim().parse().map_err(|_| bad())?);
+    let (i, n): (usize, usize) = (
+        a.trim().parse().map_err(|_| bad())?,
+        b.trim().parse().map_err(|_| bad())?,
+    );
     if n == 0 || i >= n {
         return Err(bad());
     }
@@ -130,11 +157,22 @@ pub fn run(a: &BatchArgs) -> Result<()> {
     let mut targets = discover(&a.targets)?;
     if let Some(s) = &a.shard {
         let (i, n) = parse_shard(s)?;
-        targets = targets.into_iter().enumerate().filter(|(k, _)| k % n == i).map(|(_, t)| t).collect();
+        targets = targets
+            .into_iter()
+            .enumerate()
+            .filter(|(k, _)| k % n == i)
+            .map(|(_, t)| t)
+            .collect();
     }
     std::fs::create_dir_all(&a.output).map_err(|e| Error::file(&a.output, e))?;
     let bar = ProgressBar::new(targets.len() as u64);
-    bar.set_style(ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} targets, ETA {eta} {msg}").expect("static template").progress_chars("=> "));
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:30}] {pos}/{len} targets, ETA {eta} {msg}",
+        )
+        .expect("static template")
+        .progress_chars("=> "),
+    );
     let mut rows = Vec::new();
     for t in &targets {
         let dir = a.output.join(&t.name);
@@ -147,34 +185,77 @@ pub fn run(a: &BatchArgs) -> Result<()> {
         let start = Instant::now();
         let row = match register_one(&gp, &ref_lms, ref_lines.as_ref(), t, &a.options, a.pictures) {
             Ok((files, report)) => {
-                let r = TargetReport { name: &t.name, status: "ok", error: None, mesh: t.mesh.display().to_string(), registration: Some(&report) };
+                let r = TargetReport {
+                    name: &t.name,
+                    status: "ok",
+                    error: None,
+                    mesh: t.mesh.display().to_string(),
+                    registration: Some(&report),
+                };
                 publish(&a.output, &t.name, files, &r)?;
-                Row { name: t.name.clone(), status: "ok".into(), mean: report.mean_distance, p95: report.p95_distance, secs: start.elapsed().as_secs_f64() }
+                Row {
+                    name: t.name.clone(),
+                    status: "ok".into(),
+                    mean: report.mean_distance,
+                    p95: report.p95_distance,
+                    secs: start.elapsed().as_secs_f64(),
+                }
             }
             Err(e) => {
                 bar.println(format!("{}: failed: {e}", t.name));
-                let r = TargetReport { name: &t.name, status: "failed", error: Some(e.0.clone()), mesh: t.mesh.display().to_string(), registration: None };
+                let r = TargetReport {
+                    name: &t.name,
+                    status: "failed",
+                    error: Some(e.0.clone()),
+                    mesh: t.mesh.display().to_string(),
+                    registration: None,
+                };
                 publish(&a.output, &t.name, Vec::new(), &r)?;
-                Row { name: t.name.clone(), status: "failed".into(), mean: f64::NAN, p95: f64::NAN, secs: start.elapsed().as_secs_f64() }
+                Row {
+                    name: t.name.clone(),
+                    status: "failed".into(),
+                    mean: f64::NAN,
+                    p95: f64::NAN,
+                    secs: start.elapsed().as_secs_f64(),
+                }
             }
         };
         rows.push(row);
         bar.inc(1);
     }
     bar.finish_and_clear();
-    println!("{:<24} {:>8} {:>10} {:>10} {:>8}", "target", "status", "mean (mm)", "p95 (mm)", "time (s)");
+    println!(
+        "{:<24} {:>8} {:>10} {:>10} {:>8}",
+        "target", "status", "mean (mm)", "p95 (mm)", "time (s)"
+    );
     for r in &rows {
-        println!("{:<24} {:>8} {:>10.3} {:>10.3} {:>8.1}", r.name, r.status, r.mean, r.p95, r.secs);
+        println!(
+            "{:<24} {:>8} {:>10.3} {:>10.3} {:>8.1}",
+            r.name, r.status, r.mean, r.p95, r.secs
+        );
     }
     let failed = rows.iter().filter(|r| r.status != "ok").count();
-    println!("{} registered, {failed} failed; results in {}", rows.len() - failed, a.output.display());
+    println!(
+        "{} registered, {failed} failed; results in {}",
+        rows.len() - failed,
+        a.output.display()
+    );
     Ok(())
 }
 
 fn summarise_existing(name: &str, dir: &Path) -> Row {
-    let v: serde_json::Value = std::fs::read_to_string(dir.join("report.json")).ok().and_then(|t| serde_json::from_str(&t).ok()).unwrap_or_default();
+    let v: serde_json::Value = std::fs::read_to_string(dir.join("report.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or_default();
     let g = |k: &str| v["registration"][k].as_f64().unwrap_or(f64::NAN);
-    Row { name: name.to_string(), status: format!("{} (kept)", v["status"].as_str().unwrap_or("?")), mean: g("mean_distance"), p95: g("p95_distance"), secs: g("seconds") }
+    Row {
+        name: name.to_string(),
+        status: format!("{} (kept)", v["status"].as_str().unwrap_or("?")),
+        mean: g("mean_distance"),
+        p95: g("p95_distance"),
+        secs: g("seconds"),
+    }
 }
 
 type Files = Vec<(String, Vec<u8>)>;
@@ -188,7 +269,10 @@ fn register_one(
     pictures: bool,
 ) -> Result<(Files, crate::register::Report)> {
     let mesh = TriangleMesh::read(&t.mesh)?;
-    let lp = t.landmarks.as_ref().ok_or_else(|| Error::file(&t.mesh, "no landmark file of the same name"))?;
+    let lp = t
+        .landmarks
+        .as_ref()
+        .ok_or_else(|| Error::file(&t.mesh, "no landmark file of the same name"))?;
     let lms = landmarks::read(lp)?;
     let tlines: Option<Lines> = match &t.lines {
         Some(p) => Some(lines::read(p)?),
@@ -208,9 +292,15 @@ fn register_one(
         d.push_str(&format!("{i},{x}\n"));
     }
     files.push(("distances.csv".into(), d.into_bytes()));
-    files.push(("coefficients.json".into(), serde_json::to_vec(&r.alpha).map_err(|e| Error::msg(e.to_string()))?));
+    files.push((
+        "coefficients.json".into(),
+        serde_json::to_vec(&r.alpha).map_err(|e| Error::msg(e.to_string()))?,
+    ));
     if pictures {
-        files.push(("comparison.png".into(), super::pictures::comparison_png(&mesh, &r.mesh, &r.distances)?));
+        files.push((
+            "comparison.png".into(),
+            super::pictures::comparison_png(&mesh, &r.mesh, &r.distances)?,
+        ));
     }
     Ok((files, r.report))
 }
@@ -227,7 +317,9 @@ fn publish(out: &Path, name: &str, files: Files, report: &TargetReport) -> Resul
     }
     let rp = partial.join("report.json");
     let text = serde_json::to_string_pretty(report).map_err(|e| Error::msg(e.to_string()))?;
-    write_atomic(&rp, |tmp| std::fs::write(tmp, &text).map_err(|e| Error::file(tmp, e)))?;
+    write_atomic(&rp, |tmp| {
+        std::fs::write(tmp, &text).map_err(|e| Error::file(tmp, e))
+    })?;
     if done.exists() {
         std::fs::remove_dir_all(&done).map_err(|e| Error::file(&done, e))?;
     }

@@ -92,6 +92,8 @@ pub struct Registration {
     /// Per-vertex distance to the target surface.
     pub distances: Vec<f64>,
     pub alpha: Vec<f64>,
+    /// The similarity from the reference frame to the target's.
+    pub to_target: Similarity,
     pub report: Report,
 }
 
@@ -353,6 +355,7 @@ pub fn register(input: &Input, opts: &Options) -> Result<Registration> {
         mesh,
         distances,
         alpha,
+        to_target,
         report,
     })
 }

@@ -9,5 +9,6 @@ pub mod lbfgs;
 pub mod lines;
 pub mod objective;
 pub mod schedule;
+pub mod transfer;
 
 pub use algorithm::{register, Input, Options, Registration, Report};
