@@ -383,3 +383,53 @@ fn coefficient_posterior_equals_the_rotated_posterior() {
         assert!((a - b).abs() < 1e-6);
     }
 }
+
+#[test]
+fn adding_a_low_rank_part_equals_the_gp_of_the_summed_kernel() {
+    use facemorph::kernel::SampleFields;
+    let mesh = common::symmetric_grid(8, 50.0);
+    let n = mesh.positions.len();
+    let k = Kernel::gaussian(30.0, 4.0);
+    let fields: Vec<Vec<f64>> = (0..4)
+        .map(|f| {
+            mesh.positions
+                .iter()
+                .flat_map(|p| {
+                    [
+                        (p[0] * 0.05 + f as f64).sin(),
+                        0.3 * f as f64,
+                        (p[1] * 0.04).cos() * f as f64,
+                    ]
+                })
+                .collect()
+        })
+        .collect();
+    let ssm = SampleFields::from_fields(&fields).unwrap();
+    let cols: Vec<Vec<f64>> = (0..4)
+        .map(|i| {
+            ssm.data[i * 3 * n..(i + 1) * 3 * n]
+                .iter()
+                .map(|&v| v as f64)
+                .collect()
+        })
+        .collect();
+    let (gp, _) = build(&k, &mesh, 3 * n);
+    let joint = gp.plus_low_rank(&cols, 3 * n).unwrap();
+    let summed = k + Kernel::SampleCovariance(std::sync::Arc::new(ssm));
+    let (direct, _) = build(&summed, &mesh, 3 * n);
+    for i in 0..20 {
+        let rel = (joint.variance[i] - direct.variance[i]).abs() / direct.variance[i];
+        assert!(
+            rel < 1e-4,
+            "eigenvalue {i}: {} vs {}",
+            joint.variance[i],
+            direct.variance[i]
+        );
+    }
+    let (a, b) = (joint.marginal_variance(), direct.marginal_variance());
+    for v in 0..n {
+        for c in 0..3 {
+            assert!((a[v][c] - b[v][c]).abs() < 1e-3 * b[v][c].max(1e-3));
+        }
+    }
+}

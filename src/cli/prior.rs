@@ -55,14 +55,19 @@ pub fn build(o: &Options) -> Result<(LowRankGp, BuildReport, String)> {
         }
         None => None,
     };
-    let mut kernel = cfg
+    let kernel = cfg
         .kernel(lms.as_deref())
         .map_err(|e| e.in_file(&o.config))?;
-    if let Some(dir) = &o.expressions {
-        let fields = super::expressions::read_fields(dir, &mesh)?;
-        let ssm = SampleFields::from_fields(&fields).map_err(|e| e.in_file(dir))?;
-        kernel = kernel + Kernel::SampleCovariance(std::sync::Arc::new(ssm));
-    }
+    // The expression part is low rank by construction: it joins the face prior's low-rank
+    // approximation exactly (gp::sum) instead of being refactored with it, which would lose the
+    // face kernel's diagonal structure (measured: 160 s and 4.9 GB instead of ~40 s at 53k vertices).
+    let expressions = match &o.expressions {
+        Some(dir) => {
+            let fields = super::expressions::read_fields(dir, &mesh)?;
+            Some(SampleFields::from_fields(&fields).map_err(|e| e.in_file(dir))?)
+        }
+        None => None,
+    };
     if let Some(v) = o.variance {
         if !(v > 0.0 && v <= 1.0) {
             crate::bail!("--variance must be a fraction in (0, 1], got {v}");
@@ -102,7 +107,29 @@ pub fn build(o: &Options) -> Result<(LowRankGp, BuildReport, String)> {
         }
     };
     bar.finish_and_clear();
-    Ok((gp, report, kernel.describe()))
+    let Some(ssm) = expressions else {
+        return Ok((gp, report, kernel.describe()));
+    };
+    let n3 = 3 * mesh.positions.len();
+    let cols: Vec<Vec<f64>> = (0..ssm.n_fields)
+        .map(|i| {
+            ssm.data[i * n3..(i + 1) * n3]
+                .iter()
+                .map(|&v| v as f64)
+                .collect()
+        })
+        .collect();
+    let extra: f64 = cols.iter().flatten().map(|v| v * v).sum();
+    let joint = gp.plus_low_rank(&cols, o.rank)?;
+    let total = report.total_variance + extra;
+    let report = BuildReport {
+        rank: joint.rank(),
+        total_variance: total,
+        captured_fraction: joint.variance.iter().sum::<f64>() / total,
+        backend: report.backend,
+    };
+    let described = (kernel + Kernel::SampleCovariance(std::sync::Arc::new(ssm))).describe();
+    Ok((joint, report, described))
 }
 
 pub fn run(o: &Options, out: &Path) -> Result<()> {

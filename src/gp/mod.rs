@@ -6,6 +6,7 @@ pub mod factor;
 pub mod nystrom;
 pub mod pivoted_cholesky;
 pub mod posterior;
+pub mod sum;
 
 use crate::error::{Error, Result};
 use crate::gpu::kernel_matrix::{Backend, KernelMatrix};
