@@ -161,3 +161,36 @@ fn drops_holes_and_outlier_spikes() {
         last.points_used
     );
 }
+
+#[test]
+fn line_landmarks_pin_the_reference_line_to_the_target_line() {
+    let gp = model();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+    let truth = gp.warp(&gp.sample(&mut rng));
+    // The reference's row 15 is a "lip contour"; the target annotates where it truly went.
+    let row: Vec<u32> = (0..30).map(|i| 15 * 30 + i).collect();
+    let target_line: Vec<[f64; 3]> = row.iter().map(|&v| truth.positions[v as usize]).collect();
+    let mut ref_lines = std::collections::BTreeMap::new();
+    ref_lines.insert("lip".to_string(), row.clone());
+    let mut tgt_lines = std::collections::BTreeMap::new();
+    tgt_lines.insert("lip".to_string(), target_line.clone());
+    let ids = [0, 29, 870, 899];
+    let ref_lms = landmarks_at(&gp.reference, &ids);
+    let tgt_lms = landmarks_at(&truth, &ids);
+    let opts = Options { hole_distance: 0.0, ..Options::default() };
+    let line_error = |lines| {
+        let r = register(&Input { model: &gp, reference_landmarks: &ref_lms, target: &truth, target_landmarks: &tgt_lms, lines }, &opts).unwrap();
+        row.iter()
+            .map(|&v| {
+                let p = r.mesh.positions[v as usize];
+                let q = facemorph::register::lines::closest_on_polyline(p, &target_line);
+                (0..3).map(|k| (p[k] - q[k]).powi(2)).sum::<f64>().sqrt()
+            })
+            .sum::<f64>()
+            / row.len() as f64
+    };
+    let with = line_error(Some((&ref_lines, &tgt_lines)));
+    let without = line_error(None);
+    assert!(with < 0.5, "line vertices are {with} mm from the target line");
+    assert!(with < 0.5 * without, "lines did not help: {with} mm with, {without} mm without");
+}
