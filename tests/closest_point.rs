@@ -14,18 +14,6 @@ use rand_distr::{Distribution, Normal};
 use rayon::prelude::*;
 use std::time::Instant;
 
-fn gpu_available() -> bool {
-    if std::env::var("FACEMORPH_BACKEND").is_ok_and(|v| v == "cpu") {
-        eprintln!("FACEMORPH_BACKEND=cpu: skipping GPU comparison");
-        return false;
-    }
-    assert!(
-        facemorph::gpu::context().is_some(),
-        "no usable GPU device: install lavapipe (mesa-vulkan-drivers >= 25)"
-    );
-    true
-}
-
 fn real_mesh(rel: &str) -> Option<TriangleMesh> {
     let Some(dir) = common::shared_data() else {
         eprintln!("note: no shared data folder; skipping {rel}");
@@ -152,7 +140,7 @@ fn compare_all(mesh: &TriangleMesh, name: &str, n: usize) {
         t_brute.as_secs_f64() * 1e3
     );
 
-    if !gpu_available() {
+    if !common::gpu_available() {
         return;
     }
     let gpu = ClosestPointGpu::new(&target).expect("gpu target");
@@ -251,7 +239,7 @@ fn non_finite_queries_find_no_triangle() {
     let inf = target.closest([0.0, f64::INFINITY, 0.0]);
     assert_eq!(inf.triangle, u32::MAX);
     assert_eq!(inf.distance, f64::INFINITY);
-    if gpu_available() {
+    if common::gpu_available() {
         let gpu = ClosestPointGpu::new(&target).unwrap();
         let qs = [
             [f64::NAN, 0.0, 0.0],
@@ -351,7 +339,7 @@ fn boundary_flags_and_distances_on_an_open_grid() {
     }
 
     // The same through the GPU and `finish`.
-    if gpu_available() {
+    if common::gpu_available() {
         let gpu = ClosestPointGpu::new(&target).unwrap();
         for (qs, cpu) in [(&beyond, &b), (&middle, &m)] {
             let auto = closest_all_auto(&target, Some(&gpu), qs).unwrap();
@@ -414,7 +402,7 @@ fn holes_are_boundary_and_closed_meshes_have_none() {
 
 #[test]
 fn visit_cap_and_tiling_fall_back_to_the_host() {
-    if !gpu_available() {
+    if !common::gpu_available() {
         return;
     }
     let mesh = common::symmetric_grid(60, 80.0);

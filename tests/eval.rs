@@ -533,7 +533,14 @@ fn ict_targets_are_deterministic_and_consistent() {
             assert_eq!(l.point, t.mesh.positions[k], "{} landmark {}", t.name, l.id);
             assert_eq!(t.truth.landmark_vertices[&l.id], v);
         }
-        if t.truth.hole.is_none() {
+        if let Some(h) = &t.truth.hole {
+            assert!((10.0..=15.0).contains(&h.radius));
+            assert!(
+                h.triangles_removed > 0 && t.mesh.triangles.len() < kit.neutral.triangles.len()
+            );
+            assert_eq!(t.truth.noise_sigma, 0.1);
+            assert_eq!(t.truth.vertex_ids.len(), t.mesh.positions.len());
+        } else {
             // Rebuild from the recorded truth: 10 · (neutral + Σ c mode + Σ w expr).
             assert_eq!(t.mesh.positions.len(), kit.neutral.positions.len());
             assert_eq!(t.truth.noise_sigma, 0.0);
@@ -549,14 +556,6 @@ fn ict_targets_are_deterministic_and_consistent() {
                     assert!((p[k] - q[k]).abs() < 1e-9, "{} vertex {v}", t.name);
                 }
             }
-        } else {
-            let h = t.truth.hole.as_ref().unwrap();
-            assert!((10.0..=15.0).contains(&h.radius));
-            assert!(
-                h.triangles_removed > 0 && t.mesh.triangles.len() < kit.neutral.triangles.len()
-            );
-            assert_eq!(t.truth.noise_sigma, 0.1);
-            assert_eq!(t.truth.vertex_ids.len(), t.mesh.positions.len());
         }
     }
 

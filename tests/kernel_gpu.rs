@@ -7,18 +7,6 @@ mod common;
 use facemorph::gpu::kernel_matrix::{Backend, KernelMatrix};
 use facemorph::kernel::{region::Region, vertex_points, Kernel, SampleFields};
 
-fn gpu_available() -> bool {
-    if std::env::var("FACEMORPH_BACKEND").is_ok_and(|v| v == "cpu") {
-        eprintln!("FACEMORPH_BACKEND=cpu: skipping GPU comparison");
-        return false;
-    }
-    assert!(
-        facemorph::gpu::context().is_some(),
-        "no usable GPU device: install lavapipe (mesa-vulkan-drivers >= 25)"
-    );
-    true
-}
-
 /// Points rounded to f32 so both sides start from identical inputs.
 fn points(n: usize) -> Vec<[f64; 3]> {
     common::box_points(n, 7)
@@ -69,14 +57,14 @@ fn eye_region() -> Region {
 
 #[test]
 fn gaussian() {
-    if gpu_available() {
+    if common::gpu_available() {
         compare(&Kernel::gaussian(30.0, 10.0), "gaussian");
     }
 }
 
 #[test]
 fn bspline_every_level() {
-    if gpu_available() {
+    if common::gpu_available() {
         for level in -6..=-2 {
             compare(&Kernel::bspline(level), &format!("bspline level {level}"));
         }
@@ -85,7 +73,7 @@ fn bspline_every_level() {
 
 #[test]
 fn spatially_varying() {
-    if gpu_available() {
+    if common::gpu_available() {
         let k =
             Kernel::weighted(eye_region(), 10.0 * Kernel::bspline(-3)) + 64.0 * Kernel::bspline(-5);
         compare(&k, "spatially varying");
@@ -94,7 +82,7 @@ fn spatially_varying() {
 
 #[test]
 fn symmetric_axis_and_oblique_plane() {
-    if gpu_available() {
+    if common::gpu_available() {
         compare(
             &Kernel::symmetric_x(Kernel::gaussian(20.0, 3.0)),
             "symmetric x",
@@ -111,7 +99,7 @@ fn symmetric_axis_and_oblique_plane() {
 
 #[test]
 fn sample_covariance() {
-    if gpu_available() {
+    if common::gpu_available() {
         let pts = points(300);
         let fields: Vec<Vec<f64>> = (0..5)
             .map(|f| {
@@ -135,7 +123,7 @@ fn sample_covariance() {
 
 #[test]
 fn sums_products_and_scaling() {
-    if gpu_available() {
+    if common::gpu_available() {
         let k =
             0.5 * (Kernel::gaussian(40.0, 2.0) * Kernel::gaussian(80.0, 1.0)) + Kernel::bspline(-4);
         compare(&k, "algebra");
@@ -144,7 +132,7 @@ fn sums_products_and_scaling() {
 
 #[test]
 fn face_prior_composition() {
-    if gpu_available() {
+    if common::gpu_available() {
         let inner = Kernel::Sum(vec![
             128.0 * Kernel::bspline(-6),
             Kernel::weighted(eye_region(), 10.0 * Kernel::bspline(-3)),
@@ -156,7 +144,7 @@ fn face_prior_composition() {
 
 #[test]
 fn tiled_features_and_outputs_give_the_same_blocks() {
-    if gpu_available() {
+    if common::gpu_available() {
         let k = 0.7 * Kernel::symmetric_x(Kernel::bspline(-4) + Kernel::gaussian(30.0, 2.0))
             + 0.3 * Kernel::bspline(-5);
         let vp = vertex_points(&points(300));
@@ -183,7 +171,7 @@ fn tiled_features_and_outputs_give_the_same_blocks() {
 
 #[test]
 fn driver_does_not_truncate_loops() {
-    if gpu_available() {
+    if common::gpu_available() {
         let ctx = facemorph::gpu::context().unwrap();
         let n = 300_000;
         assert_eq!(

@@ -1,24 +1,11 @@
 //! Landmark formats (scalismo json/csv, scalismo-faces tlms, menpo ljson, iBUG pts): real files,
 //! literal examples of each layout, round trips and bad input.
 
+mod common;
+
 use facemorph::landmarks::{self, Landmark};
 use facemorph::mesh::TriangleMesh;
 use std::path::{Path, PathBuf};
-
-/// `$FACEMORPH_SHARED_DATA`, else `<crate>/../shared/data`; `None` (the test skips) when the
-/// file is not there, as on CI machines without the data.
-fn shared_file(rel: &str) -> Option<PathBuf> {
-    let root = std::env::var_os("FACEMORPH_SHARED_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data"));
-    let p = root.join(rel);
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!("note: {} not found, skipping", p.display());
-        None
-    }
-}
 
 struct Scratch(tempfile::TempDir);
 
@@ -70,7 +57,9 @@ fn lm(id: &str, point: [f64; 3]) -> Landmark {
 #[test]
 fn real_menpo_ljson() {
     for name in ["menpo3d/template.ljson", "menpo3d/james.ljson"] {
-        let Some(p) = shared_file(name) else { continue };
+        let Some(p) = common::shared_file(name) else {
+            continue;
+        };
         let lms = landmarks::read(&p).unwrap();
         assert_eq!(lms.len(), 68);
         assert_eq!(
@@ -80,7 +69,7 @@ fn real_menpo_ljson() {
         );
         assert!(lms.iter().all(|l| l.noise.is_none()));
     }
-    if let Some(p) = shared_file("menpo3d/james.ljson") {
+    if let Some(p) = common::shared_file("menpo3d/james.ljson") {
         let lms = landmarks::read(&p).unwrap();
         assert_eq!(
             lms[0].point,
@@ -93,16 +82,16 @@ fn real_menpo_ljson() {
 fn real_landmarks_lie_on_their_meshes() {
     // The template's landmarks sit on its surface up to f32 rounding (the mesh spans ~1e5).
     if let (Some(mesh), Some(lms)) = (
-        shared_file("menpo3d/template.ply"),
-        shared_file("menpo3d/template.ljson"),
+        common::shared_file("menpo3d/template.ply"),
+        common::shared_file("menpo3d/template.ljson"),
     ) {
         let mesh = TriangleMesh::read(&mesh).unwrap();
         let lms = landmarks::read(&lms).unwrap();
         landmarks::check_on_mesh(Path::new("template.ljson"), &lms, &mesh, 1e-2).unwrap();
     }
     let (Some(mesh), Some(lms)) = (
-        shared_file("menpo3d/james.obj"),
-        shared_file("menpo3d/james.ljson"),
+        common::shared_file("menpo3d/james.obj"),
+        common::shared_file("menpo3d/james.ljson"),
     ) else {
         return;
     };
@@ -126,7 +115,7 @@ fn real_landmarks_lie_on_their_meshes() {
 
 #[test]
 fn real_pts_and_csv() {
-    if let Some(p) = shared_file("images/astronaut_dlib68.pts") {
+    if let Some(p) = common::shared_file("images/astronaut_dlib68.pts") {
         let lms = landmarks::read(&p).unwrap();
         assert_eq!(ids(&lms), index_ids(68));
         assert_eq!(lms[0].point, [180.0, 105.0, 0.0]);
@@ -136,7 +125,9 @@ fn real_pts_and_csv() {
         "meshmonk/DemoFaceLandmarks.csv",
         "meshmonk/TemplateLandmarks.csv",
     ] {
-        let Some(p) = shared_file(name) else { continue };
+        let Some(p) = common::shared_file(name) else {
+            continue;
+        };
         let lms = landmarks::read(&p).unwrap();
         assert_eq!(ids(&lms), index_ids(5));
         if name.contains("Demo") {

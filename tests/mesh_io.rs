@@ -1,25 +1,11 @@
 //! Mesh reading and writing (OBJ, PLY in all three encodings) and the mesh's geometry helpers,
 //! on hand-made files and on the real faces in ../shared/data.
 
+mod common;
+
 use facemorph::mesh::{point_triangle_closest, TriangleMesh};
 use proptest::prelude::*;
 use rand::{rngs::StdRng, SeedableRng};
-use std::path::{Path, PathBuf};
-
-/// `$FACEMORPH_SHARED_DATA`, else `<crate>/../shared/data`; `None` (the test skips) when the
-/// file is not there, as on CI machines without the data.
-fn shared_file(rel: &str) -> Option<PathBuf> {
-    let root = std::env::var_os("FACEMORPH_SHARED_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data"));
-    let p = root.join(rel);
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!("note: {} not found, skipping", p.display());
-        None
-    }
-}
 
 /// A bumpy grid whose coordinates are not f32-representable, so exact round trips mean it.
 fn grid(n: u32, colours: bool) -> TriangleMesh {
@@ -150,7 +136,7 @@ fn new_validates() {
 
 #[test]
 fn real_template_ply() {
-    let Some(p) = shared_file("menpo3d/template.ply") else {
+    let Some(p) = common::shared_file("menpo3d/template.ply") else {
         return;
     };
     let m = TriangleMesh::read(&p).unwrap();
@@ -173,14 +159,14 @@ fn real_template_ply() {
 
 #[test]
 fn real_obj_scans() {
-    if let Some(p) = shared_file("menpo3d/james.obj") {
+    if let Some(p) = common::shared_file("menpo3d/james.obj") {
         let m = TriangleMesh::read(&p).unwrap();
         assert_eq!((m.positions.len(), m.triangles.len()), (6393, 12228));
         assert!(m.colors.is_none());
         // File order is kept: the first 'v' line of james.obj.
         assert_eq!(m.positions[0], [-21.514475, 138.620361, -34.341030]);
     }
-    if let Some(p) = shared_file("meshmonk/DemoFace_10K.obj") {
+    if let Some(p) = common::shared_file("meshmonk/DemoFace_10K.obj") {
         let m = TriangleMesh::read(&p).unwrap();
         assert_eq!(m.positions.len(), 10000);
         assert_eq!(m.positions[0], [-61.68225861, 9.15668583, -34.03494644]);

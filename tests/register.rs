@@ -177,9 +177,22 @@ fn line_landmarks_pin_the_reference_line_to_the_target_line() {
     let ids = [0, 29, 870, 899];
     let ref_lms = landmarks_at(&gp.reference, &ids);
     let tgt_lms = landmarks_at(&truth, &ids);
-    let opts = Options { hole_distance: 0.0, ..Options::default() };
+    let opts = Options {
+        hole_distance: 0.0,
+        ..Options::default()
+    };
     let line_error = |lines| {
-        let r = register(&Input { model: &gp, reference_landmarks: &ref_lms, target: &truth, target_landmarks: &tgt_lms, lines }, &opts).unwrap();
+        let r = register(
+            &Input {
+                model: &gp,
+                reference_landmarks: &ref_lms,
+                target: &truth,
+                target_landmarks: &tgt_lms,
+                lines,
+            },
+            &opts,
+        )
+        .unwrap();
         row.iter()
             .map(|&v| {
                 let p = r.mesh.positions[v as usize];
@@ -191,6 +204,12 @@ fn line_landmarks_pin_the_reference_line_to_the_target_line() {
     };
     let with = line_error(Some((&ref_lines, &tgt_lines)));
     let without = line_error(None);
-    assert!(with < 0.5, "line vertices are {with} mm from the target line");
-    assert!(with < 0.5 * without, "lines did not help: {with} mm with, {without} mm without");
+    assert!(
+        with < 0.5,
+        "line vertices are {with} mm from the target line"
+    );
+    assert!(
+        with < 0.5 * without,
+        "lines did not help: {with} mm with, {without} mm without"
+    );
 }

@@ -28,6 +28,32 @@ pub fn peak_rss_mib() -> f64 {
         .map_or(f64::NAN, |kb| kb / 1024.0)
 }
 
+/// Run a bench child and return the fields of its `BENCH` line, or print why it failed.
+fn child_fields(mut cmd: std::process::Command, label: &str) -> Result<Option<Vec<String>>> {
+    let out = cmd
+        .output()
+        .map_err(|e| Error::msg(format!("bench child failed: {e}")))?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    match text.lines().find(|l| l.starts_with("BENCH ")) {
+        Some(line) => Ok(Some(
+            line.split_whitespace()
+                .skip(1)
+                .map(str::to_string)
+                .collect(),
+        )),
+        None => {
+            println!(
+                "{label}: failed: {}",
+                String::from_utf8_lossy(&out.stderr)
+                    .lines()
+                    .last()
+                    .unwrap_or("")
+            );
+            Ok(None)
+        }
+    }
+}
+
 pub fn machine() -> String {
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
@@ -114,32 +140,20 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             if let Some(l) = &args.landmarks {
                 cmd.arg("--landmarks").arg(l);
             }
-            let out = cmd
-                .output()
-                .map_err(|e| Error::msg(format!("bench child failed: {e}")))?;
-            let text = String::from_utf8_lossy(&out.stdout);
-            let Some(line) = text.lines().find(|l| l.starts_with("BENCH ")) else {
-                println!(
-                    "{size:>9} {backend}: failed: {}",
-                    String::from_utf8_lossy(&out.stderr)
-                        .lines()
-                        .last()
-                        .unwrap_or("")
-                );
+            let Some(f) = child_fields(cmd, &format!("{size:>9} {backend}"))? else {
                 continue;
             };
-            let f: Vec<&str> = line.split_whitespace().collect();
-            let secs: f64 = f[3].parse().unwrap_or(f64::NAN);
-            times.push(secs);
+            let num = |i: usize| f[i].parse::<f64>().unwrap_or(f64::NAN);
+            times.push(num(2));
             println!(
                 "{:>9} {:>8} {:>6} {:>10.2} {:>10.0} {:>8.4}%  {}",
+                f[0],
                 f[1],
-                f[2],
                 backend,
-                secs,
-                f[4].parse::<f64>().unwrap_or(f64::NAN),
-                100.0 * f[5].parse::<f64>().unwrap_or(f64::NAN),
-                f[6].replace('_', " ")
+                num(2),
+                num(3),
+                100.0 * num(4),
+                f[5].replace('_', " ")
             );
         }
         if times.len() == 2 {
@@ -204,25 +218,10 @@ pub fn register_bench(args: &BenchArgs) -> Result<()> {
             if backend == "cpu" {
                 cmd.env("FACEMORPH_BACKEND", "cpu");
             }
-            let out = cmd
-                .output()
-                .map_err(|e| Error::msg(format!("bench child failed: {e}")))?;
-            let text = String::from_utf8_lossy(&out.stdout);
-            let Some(line) = text.lines().find(|l| l.starts_with("BENCH ")) else {
-                println!(
-                    "{size:>9} {backend}: failed: {}",
-                    String::from_utf8_lossy(&out.stderr)
-                        .lines()
-                        .last()
-                        .unwrap_or("")
-                );
+            let Some(f) = child_fields(cmd, &format!("{size:>9} {backend}"))? else {
                 continue;
             };
-            let f: Vec<f64> = line
-                .split_whitespace()
-                .skip(1)
-                .map(|v| v.parse().unwrap_or(f64::NAN))
-                .collect();
+            let f: Vec<f64> = f.iter().map(|v| v.parse().unwrap_or(f64::NAN)).collect();
             times.push(f[1]);
             println!(
                 "{:>9} {:>6} {:>10.2} {:>8} {:>12.3} {:>10.0} {:>10.3}",

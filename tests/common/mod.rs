@@ -13,6 +13,34 @@ pub fn shared_data() -> Option<PathBuf> {
     p.is_dir().then_some(p)
 }
 
+/// A file under the shared data folder, or None with a note (the test then skips that part).
+pub fn shared_file(rel: &str) -> Option<PathBuf> {
+    let p = std::env::var_os("FACEMORPH_SHARED_DATA")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data")))
+        .join(rel);
+    if p.exists() {
+        Some(p)
+    } else {
+        eprintln!("note: {} not found, skipping", p.display());
+        None
+    }
+}
+
+/// Whether GPU comparisons run: they do unless FACEMORPH_BACKEND=cpu says a CPU-only run is
+/// intended, and a missing device then fails the test instead of passing it vacuously.
+pub fn gpu_available() -> bool {
+    if std::env::var("FACEMORPH_BACKEND").is_ok_and(|v| v == "cpu") {
+        eprintln!("FACEMORPH_BACKEND=cpu: skipping GPU comparison");
+        return false;
+    }
+    assert!(
+        facemorph::gpu::context().is_some(),
+        "no usable GPU device: install lavapipe (mesa-vulkan-drivers >= 25)"
+    );
+    true
+}
+
 /// A face-sized, mirror-symmetric (about x = 0) curved grid mesh, `n × n` vertices, in mm.
 pub fn symmetric_grid(n: usize, half_width: f64) -> TriangleMesh {
     let mut positions = Vec::new();
