@@ -225,20 +225,15 @@ pub fn register(input: &Input, opts: &Options) -> Result<Registration> {
         .unwrap_or_default();
     let line_model = ModelPoints::new(gp, line_points.iter().map(|(_, v)| *v).collect());
 
-    let mut alpha = vec![0.0; gp.rank()];
-    let mut post: CoefficientPosterior;
     let mut reports = Vec::new();
-    let mut landmark_post = Some(gp.coefficient_posterior(&landmark_obs)?);
+    let landmark_post = gp.coefficient_posterior(&landmark_obs)?;
     // Start from the landmark posterior's mean.
-    alpha.clone_from(&landmark_post.as_ref().expect("set above").mean);
+    let mut alpha = landmark_post.mean.clone();
     for level in &opts.levels {
         let tl = Instant::now();
         // Line landmarks: pin each reference line vertex to its closest point on the target line.
-        post = if line_points.is_empty() {
-            landmark_post.take().unwrap_or_else(|| {
-                gp.coefficient_posterior(&landmark_obs)
-                    .expect("decomposed before")
-            })
+        let post: CoefficientPosterior = if line_points.is_empty() {
+            landmark_post.clone()
         } else {
             let (_, tlines) = input.lines.expect("line points come from lines");
             let current = line_model.positions(&alpha);
