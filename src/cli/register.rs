@@ -10,7 +10,7 @@ use crate::error::{Error, Result};
 use crate::landmarks;
 use crate::mesh::TriangleMesh;
 use crate::register::lines::{self, Lines};
-use crate::register::{register, Input, Options};
+use crate::register::{register_with_progress, Input, Options};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -183,7 +183,15 @@ pub fn run(a: &BatchArgs) -> Result<()> {
         }
         bar.set_message(t.name.clone());
         let start = Instant::now();
-        let row = match register_one(&gp, &ref_lms, ref_lines.as_ref(), t, &a.options, a.pictures) {
+        let row = match register_one(
+            &gp,
+            &ref_lms,
+            ref_lines.as_ref(),
+            t,
+            &a.options,
+            a.pictures,
+            &bar,
+        ) {
             Ok((files, report)) => {
                 let r = TargetReport {
                     name: &t.name,
@@ -267,6 +275,7 @@ fn register_one(
     t: &TargetFiles,
     opts: &Options,
     pictures: bool,
+    bar: &ProgressBar,
 ) -> Result<(Files, crate::register::Report)> {
     let mesh = TriangleMesh::read(&t.mesh)?;
     let lp = t
@@ -285,7 +294,8 @@ fn register_one(
         target_landmarks: &lms,
         lines: ref_lines.zip(tlines.as_ref()),
     };
-    let r = register(&input, opts).map_err(|e| e.in_file(&t.mesh))?;
+    let on_level = |k: usize, n: usize| bar.set_message(format!("{}: level {}/{n}", t.name, k + 1));
+    let r = register_with_progress(&input, opts, &on_level).map_err(|e| e.in_file(&t.mesh))?;
     let mut files: Files = vec![("registered.ply".into(), r.mesh.to_ply_bytes())];
     let mut d = String::from("vertex,distance\n");
     for (i, x) in r.distances.iter().enumerate() {

@@ -131,6 +131,15 @@ fn locate(reference: &TriangleMesh, p: [f64; 3]) -> (Vec<(u32, f64)>, [f64; 3]) 
 }
 
 pub fn register(input: &Input, opts: &Options) -> Result<Registration> {
+    register_with_progress(input, opts, &|_, _| {})
+}
+
+/// As `register`, calling `on_level(k, levels)` as level k (0-based) starts.
+pub fn register_with_progress(
+    input: &Input,
+    opts: &Options,
+    on_level: &dyn Fn(usize, usize),
+) -> Result<Registration> {
     let t0 = Instant::now();
     let gp = input.model;
     // 1. Landmarks in common, by id.
@@ -229,7 +238,8 @@ pub fn register(input: &Input, opts: &Options) -> Result<Registration> {
     let landmark_post = gp.coefficient_posterior(&landmark_obs)?;
     // Start from the landmark posterior's mean.
     let mut alpha = landmark_post.mean.clone();
-    for level in &opts.levels {
+    for (k, level) in opts.levels.iter().enumerate() {
+        on_level(k, opts.levels.len());
         let tl = Instant::now();
         // Line landmarks: pin each reference line vertex to its closest point on the target line.
         let post: CoefficientPosterior = if line_points.is_empty() {

@@ -11,4 +11,4 @@ pub mod objective;
 pub mod schedule;
 pub mod transfer;
 
-pub use algorithm::{register, Input, Options, Registration, Report};
+pub use algorithm::{register, register_with_progress, Input, Options, Registration, Report};
