@@ -16,6 +16,24 @@ pub struct BenchArgs {
     pub sizes: Vec<usize>,
 }
 
+impl BenchArgs {
+    /// The face prior the benchmarks build: pivoted Cholesky to the rank, no progress bar.
+    fn prior_options(&self, reference: PathBuf, backend: Backend) -> Options {
+        Options {
+            reference,
+            landmarks: self.landmarks.clone(),
+            config: self.config.clone(),
+            rank: self.rank,
+            variance: None,
+            method: Method::PivotedCholesky,
+            inducing: None,
+            backend,
+            quiet: true,
+            expressions: None,
+        }
+    }
+}
+
 /// Peak resident memory of this process (VmHWM), in MiB.
 pub fn peak_rss_mib() -> f64 {
     std::fs::read_to_string("/proc/self/status")
@@ -77,18 +95,7 @@ pub fn one(args: &BenchArgs, size: usize, backend: Backend) -> Result<()> {
     let tmp =
         std::env::temp_dir().join(format!("facemorph-bench-{}-{size}.ply", std::process::id()));
     mesh.write(&tmp)?;
-    let o = Options {
-        reference: tmp.clone(),
-        landmarks: args.landmarks.clone(),
-        config: args.config.clone(),
-        rank: args.rank,
-        variance: None,
-        method: Method::PivotedCholesky,
-        inducing: None,
-        backend,
-        quiet: true,
-        expressions: None,
-    };
+    let o = args.prior_options(tmp.clone(), backend);
     let t = Instant::now();
     let r = prior::build(&o);
     let secs = t.elapsed().as_secs_f64();
@@ -192,18 +199,7 @@ pub fn register_bench(args: &BenchArgs) -> Result<()> {
         std::fs::create_dir_all(&dir).map_err(|e| Error::file(&dir, e))?;
         let ref_path = dir.join("reference.ply");
         mesh.write(&ref_path)?;
-        let o = Options {
-            reference: ref_path.clone(),
-            landmarks: args.landmarks.clone(),
-            config: args.config.clone(),
-            rank: args.rank,
-            variance: None,
-            method: Method::PivotedCholesky,
-            inducing: None,
-            backend: Backend::Auto,
-            quiet: true,
-            expressions: None,
-        };
+        let o = args.prior_options(ref_path.clone(), Backend::Auto);
         let (gp, _, _) = prior::build(&o)?;
         let prior_path = dir.join("prior.h5");
         super::files::write_gp(&prior_path, gp, Default::default())?;
