@@ -337,16 +337,13 @@ pub fn register_with_progress(
     let u = gp.instance(&alpha);
     let registered_ref = gp.warp(&u);
     let mesh = registered_ref.transformed(|p| apply(&to_target, p));
-    let target_orig = Target::new(input.target)?;
-    let gpu_orig = ClosestPointGpu::auto(&target_orig)?;
-    let distances: Vec<f64> = Surface {
-        target: &target_orig,
-        gpu: gpu_orig.as_ref(),
-    }
-    .closest(&mesh.positions)?
-    .iter()
-    .map(|c| c.distance)
-    .collect();
+    // A similarity scales every distance by its factor, so the reference-frame target (BVH and GPU
+    // buffers already built) gives the target-frame distances without a second BVH.
+    let distances: Vec<f64> = surface
+        .closest(&registered_ref.positions)?
+        .iter()
+        .map(|c| c.distance * to_target.1)
+        .collect();
     let report = Report {
         landmarks_used: pairs.len(),
         similarity_scale: to_target.1,
