@@ -5,6 +5,7 @@
 
 pub mod cli;
 pub mod error;
+pub mod fit;
 pub mod gp;
 pub mod gpu;
 pub mod kernel;

@@ -176,6 +176,14 @@ enum Command {
     },
     /// Describe a model (.h5), mesh (.ply/.obj) or landmark file.
     Info { file: PathBuf },
+    /// Open a prior or model (.h5), a mesh (.ply/.obj), a registration or a fit folder in the
+    /// viewer (needs `cargo build --release -p facemorph-viewer`).
+    View {
+        file: PathBuf,
+        /// Options passed on to facemorph-viewer (e.g. --size 1600x1000).
+        #[arg(last = true)]
+        viewer_args: Vec<String>,
+    },
     /// Normalise the example reference face: millimetres, mirror plane at x = 0, y up, z out.
     PrepareReference {
         #[arg(long)]
@@ -405,6 +413,7 @@ fn main() -> ExitCode {
             options: Default::default(),
         }),
         Command::Info { file } => cli::info::run(&file),
+        Command::View { file, viewer_args } => cli::view::run(&file, &viewer_args),
         Command::IctTargets {
             facekit,
             n,

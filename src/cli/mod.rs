@@ -14,3 +14,4 @@ pub mod reference;
 pub mod register;
 pub mod relabel;
 pub mod sample;
+pub mod view;
