@@ -1,20 +1,23 @@
 //! The egui application: panels, sliders, the 3D view and its render cache.
 //!
-//! The mesh is rebuilt only when the document or the coefficients/colouring change
-//! ([`Viewer::scene_generation`]), and the image is re-rendered only when the scene, the orbit or
-//! the render size change ([`Viewer::renders`] counts renders, for tests and the status line).
+//! The mesh is rebuilt and uploaded only when the document or the coefficients/colouring change
+//! ([`Viewer::scene_generation`]), and the view is re-rendered only when the scene, the camera or
+//! the view size change ([`Viewer::renders`] counts renders, for tests and the status line).
+//! Files open on a background thread; the UI keeps running meanwhile.
 
+use crate::camera::{Camera, Frame};
 use crate::doc::{self, Document, PartKind, SLIDERS_PER_PART};
-use crate::scene::{Camera, Scene};
-use egui::{Color32, ColorImage, Key, Modifiers, Pos2, Rect, Sense, TextureHandle, Vec2};
+use crate::render3d::MeshView;
+use crate::scene::{Item, Scene, GREY};
+use eframe::egui_wgpu::RenderState;
+use egui::{Color32, ColorImage, Key, Modifiers, Pos2, Rect, Sense, Vec2};
 use facemorph::cli::pictures::heat;
-use facemorph::render::preview::GREY;
-use image::RgbImage;
 use rand::rngs::StdRng;
 use rand::SeedableRng;
 use std::path::{Path, PathBuf};
+use std::sync::mpsc::{self, Receiver, TryRecvError};
 use std::sync::{Arc, Mutex};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// Slider range of each coefficient (standard deviations).
 pub const SLIDER_RANGE: f64 = 3.0;
@@ -48,11 +51,13 @@ pub struct Viewer {
     pub show_landmarks: bool,
     /// Upper end of the distance colour bar (mm).
     pub heat_max: f64,
+    /// Opacity of a fit's rendering over its photo.
+    pub blend: f32,
     pub rng: StdRng,
     pub open_text: String,
     /// Messages for the status line (last action).
     pub status: String,
-    /// Number of CPU renders of the 3D view so far.
+    /// Number of renders of the 3D view so far.
     pub renders: u64,
     pub last_render_ms: f64,
     /// Milliseconds of the last `ui` call (CPU side of a frame).
@@ -61,13 +66,23 @@ pub struct Viewer {
     pub auto_orbit: Option<f64>,
     /// Show the status line (timings); tests turn it off for reproducible snapshots.
     pub show_status: bool,
+    /// The sphere the camera frames; refitted on open, layout change and Home.
+    pub frame: Option<Frame>,
+    /// Landmark visibility from the last render (markers that passed the depth test).
+    pub landmark_visible: Vec<bool>,
+    /// Landmark labels drawn in the last frame.
+    pub labels_drawn: Vec<String>,
+    /// Number of mesh uploads to the GPU so far.
+    pub uploads: u64,
+    gpu: Option<MeshView>,
     scene: Option<Scene>,
     scene_generation: u64,
     scene_built_for: Option<u64>,
-    image: Option<RgbImage>,
-    image_key: Option<(u64, i64, i64, u32)>,
-    texture: Option<TextureHandle>,
-    texture_key: Option<(u64, i64, i64, u32)>,
+    view_key: Option<ViewKey>,
+    texture: Option<egui::TextureId>,
+    loading: Option<Loading>,
+    /// A fit's photo and rendering as egui textures (made on first show).
+    fit_textures: Option<[egui::TextureHandle; 2]>,
     pending_window_shot: Arc<Mutex<Option<String>>>,
     frames: u64,
     last_frame_at: Option<Instant>,
@@ -84,6 +99,7 @@ impl Default for Viewer {
             layout: Layout::Overlay,
             show_landmarks: true,
             heat_max: 2.0,
+            blend: 0.6,
             rng: StdRng::seed_from_u64(1),
             open_text: String::new(),
             status: String::new(),
@@ -92,13 +108,18 @@ impl Default for Viewer {
             last_frame_ms: 0.0,
             auto_orbit: None,
             show_status: true,
+            frame: None,
+            landmark_visible: Vec::new(),
+            labels_drawn: Vec::new(),
+            uploads: 0,
+            gpu: None,
             scene: None,
             scene_generation: 0,
             scene_built_for: None,
-            image: None,
-            image_key: None,
+            view_key: None,
             texture: None,
-            texture_key: None,
+            loading: None,
+            fit_textures: None,
             pending_window_shot: Arc::new(Mutex::new(None)),
             frames: 0,
             last_frame_at: None,
@@ -106,21 +127,86 @@ impl Default for Viewer {
     }
 }
 
+/// What a rendered view depends on besides the scene.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct ViewKey {
+    generation: u64,
+    camera: Camera,
+    frame: Frame,
+    size: [u32; 2],
+    marker_px: f32,
+}
+
+struct Loading {
+    path: PathBuf,
+    started: Instant,
+    result: Receiver<Result<Document, String>>,
+}
+
 impl Viewer {
+    /// A viewer with `path` opened (synchronously) and no 3D renderer yet.
     pub fn new(path: Option<&Path>) -> Self {
         let mut v = Viewer::default();
         if let Some(p) = path {
-            v.open(p);
+            v.open_now(p);
         }
         v
     }
 
-    /// Opens `path`, replacing the document; on failure the error panel shows why and the
-    /// previous document is closed.
+    /// Renders the 3D view with egui's wgpu device.
+    pub fn attach_gpu(&mut self, rs: &RenderState) {
+        self.gpu = Some(MeshView::new(rs));
+        self.scene_built_for = None;
+        self.view_key = None;
+    }
+
+    /// Opens `path` on a background thread; the current document stays until it is loaded.
     pub fn open(&mut self, path: &Path) {
         self.open_text = path.display().to_string();
+        let (tx, rx) = mpsc::channel();
+        let p = path.to_path_buf();
+        std::thread::spawn(move || {
+            let _ = tx.send(doc::open(&p));
+        });
+        self.status = format!("opening {}…", path.display());
+        self.loading = Some(Loading {
+            path: path.to_path_buf(),
+            started: Instant::now(),
+            result: rx,
+        });
+    }
+
+    /// True while a file is being opened in the background.
+    pub fn is_loading(&self) -> bool {
+        self.loading.is_some()
+    }
+
+    /// Takes the background load's result if it has arrived.
+    pub fn poll_loading(&mut self) {
+        let Some(l) = &self.loading else { return };
+        let result = match l.result.try_recv() {
+            Ok(r) => r,
+            Err(TryRecvError::Empty) => return,
+            Err(TryRecvError::Disconnected) => Err(format!(
+                "{}: the loader stopped unexpectedly",
+                l.path.display()
+            )),
+        };
+        let l = self.loading.take().expect("checked above");
+        self.finish_open(&l.path, result, l.started);
+    }
+
+    /// Opens `path` now, replacing the document; on failure the error panel shows why and the
+    /// previous document is closed.
+    pub fn open_now(&mut self, path: &Path) {
+        self.open_text = path.display().to_string();
+        self.loading = None;
         let t = Instant::now();
-        match doc::open(path) {
+        self.finish_open(path, doc::open(path), t);
+    }
+
+    fn finish_open(&mut self, path: &Path, result: Result<Document, String>, t: Instant) {
+        match result {
             Ok(d) => {
                 self.alphas = match &d {
                     Document::Model(m) => m.parts.iter().map(|p| vec![0.0; p.gp.rank()]).collect(),
@@ -147,6 +233,8 @@ impl Viewer {
             }
         }
         self.camera = Camera::default();
+        self.frame = None;
+        self.fit_textures = None;
         self.changed();
     }
 
@@ -178,6 +266,11 @@ impl Viewer {
         self.changed();
     }
 
+    pub fn toggle_landmarks(&mut self) {
+        self.show_landmarks = !self.show_landmarks;
+        self.changed();
+    }
+
     pub fn toggle_heat(&mut self) {
         self.colouring = match self.colouring {
             Colouring::Plain => Colouring::Heat,
@@ -186,7 +279,7 @@ impl Viewer {
         self.changed();
     }
 
-    /// The mesh to draw for the current document and state.
+    /// The meshes and markers to draw for the current document and state.
     pub fn build_scene(&self) -> Option<Scene> {
         let heat_on = self.colouring == Colouring::Heat;
         match self.doc.as_ref()? {
@@ -198,7 +291,11 @@ impl Viewer {
                 } else {
                     colours
                 };
-                Some(Scene::new(pos, m.reference.triangles.clone(), colours))
+                Some(Scene::single(Item::new(
+                    pos,
+                    m.reference.triangles.clone(),
+                    colours,
+                )))
             }
             Document::Mesh(m) => {
                 let colours = m
@@ -206,15 +303,22 @@ impl Viewer {
                     .colors
                     .as_ref()
                     .map(|c| c.iter().map(|c| [c[0], c[1], c[2]]).collect());
-                Some(Scene::new(
+                let mut s = Scene::single(Item::new(
                     m.mesh.positions.clone(),
                     m.mesh.triangles.clone(),
                     colours,
-                ))
+                ));
+                if self.show_landmarks {
+                    if let Some((_, lms)) = &m.landmarks {
+                        s.markers = lms.iter().map(|l| l.point).collect();
+                    }
+                }
+                Some(s)
             }
+            Document::Fit(_) => None,
             Document::Registration(r) => {
                 let target =
-                    Scene::new(r.target.positions.clone(), r.target.triangles.clone(), None);
+                    Item::new(r.target.positions.clone(), r.target.triangles.clone(), None);
                 let reg_colours = if heat_on {
                     r.distances
                         .iter()
@@ -229,73 +333,93 @@ impl Viewer {
                 } else {
                     vec![[0.55, 0.7, 0.9]; r.registered.positions.len()]
                 };
-                let reg = Scene::new(
+                let reg = Item::new(
                     r.registered.positions.clone(),
                     r.registered.triangles.clone(),
                     Some(reg_colours),
                 );
                 Some(match self.layout {
-                    // Registration first: where both surfaces coincide the registration wins.
                     Layout::Overlay => Scene::overlay(reg, target),
-                    Layout::SideBySide => Scene::side_by_side(target, reg, &self.camera.view()),
-                    Layout::RegisteredOnly => reg,
-                    Layout::TargetOnly => target,
+                    Layout::SideBySide => Scene::side_by_side(target, reg),
+                    Layout::RegisteredOnly => Scene::single(reg),
+                    Layout::TargetOnly => Scene::single(target),
                 })
             }
         }
     }
 
-    /// Brings the scene and the rendered image up to date for a view `panel_px` wide; returns
-    /// whether it rendered.
-    pub fn refresh_image(&mut self, panel_px: u32) -> bool {
-        let mut generation = self.scene_generation;
-        if self.layout == Layout::SideBySide {
-            // The offset between the two meshes depends on the orbit.
-            generation = generation.wrapping_mul(1_000_003)
-                ^ (self.camera.yaw_deg * 100.0) as i64 as u64
-                ^ ((self.camera.pitch_deg * 100.0) as i64 as u64) << 20;
-        }
+    /// Brings the scene and the rendered view up to date for a view of `size` pixels with
+    /// markers `marker_px` in radius; returns whether it rendered.
+    pub fn refresh_view(&mut self, size: [u32; 2], marker_px: f32) -> Result<bool, String> {
+        let generation = self.scene_generation;
         if self.scene_built_for != Some(generation) {
             self.scene = self.build_scene();
             self.scene_built_for = Some(generation);
+            if self.frame.is_none() {
+                self.frame = self.scene.as_ref().map(Scene::frame);
+            }
+            if let (Some(gpu), Some(scene), Some(frame)) = (&mut self.gpu, &self.scene, &self.frame)
+            {
+                gpu.set_scene(scene, frame);
+                self.uploads += 1;
+            }
+            self.view_key = None;
         }
-        let Some(scene) = &self.scene else {
-            self.image = None;
-            self.image_key = None;
-            return false;
+        let (Some(gpu), Some(frame)) = (&mut self.gpu, self.frame) else {
+            self.texture = None;
+            return Ok(false);
         };
-        let size = self.camera.render_size(panel_px);
-        let key = (
+        if self.scene.is_none() {
+            self.texture = None;
+            return Ok(false);
+        }
+        let key = ViewKey {
             generation,
-            (self.camera.yaw_deg * 1000.0).round() as i64,
-            (self.camera.pitch_deg * 1000.0).round() as i64,
+            camera: self.camera,
+            frame,
             size,
-        );
-        if self.image_key == Some(key) {
-            return false;
+            marker_px,
+        };
+        if self.view_key == Some(key) {
+            return Ok(false);
         }
         let t = Instant::now();
-        self.image = Some(scene.render(size, &self.camera.view()));
+        self.texture = Some(gpu.render(size, &self.camera, &frame, marker_px)?);
+        self.landmark_visible = gpu.visible.clone();
         self.last_render_ms = t.elapsed().as_secs_f64() * 1e3;
-        self.image_key = Some(key);
+        self.view_key = Some(key);
         self.renders += 1;
-        true
+        Ok(true)
     }
 
-    pub fn image(&self) -> Option<&RgbImage> {
-        self.image.as_ref()
+    /// The last rendered view.
+    pub fn view_image(&self) -> Result<image::RgbaImage, String> {
+        match (&self.gpu, &self.texture) {
+            (Some(gpu), Some(_)) => gpu.read_pixels(),
+            _ => Err("nothing to save: no view rendered yet".into()),
+        }
     }
 
-    /// Saves the current 3D view (full rendered image) as PNG.
+    /// Saves the current 3D view as PNG.
     pub fn save_view_png(&mut self, path: &Path) -> Result<(), String> {
-        let img = self
-            .image
-            .as_ref()
-            .ok_or("nothing to save: no view rendered yet")?;
+        let img = self.view_image()?;
         img.save(path)
             .map_err(|e| format!("{}: {e}", path.display()))?;
         self.status = format!("saved the view to {}", path.display());
         Ok(())
+    }
+
+    /// Camera back to the front view of the whole scene.
+    pub fn wait_gpu(&self) {
+        if let Some(g) = &self.gpu {
+            g.wait();
+        }
+    }
+
+    pub fn home(&mut self) {
+        self.camera = Camera::default();
+        self.frame = self.scene.as_ref().map(Scene::frame);
+        self.scene_built_for = None;
     }
 
     /// A file name beside the working directory that does not exist yet.
@@ -385,7 +509,7 @@ impl Viewer {
             self.toggle_heat();
         }
         if lms {
-            self.show_landmarks = !self.show_landmarks;
+            self.toggle_landmarks();
         }
         if layout {
             self.layout = match self.layout {
@@ -394,6 +518,7 @@ impl Viewer {
                 Layout::RegisteredOnly => Layout::TargetOnly,
                 Layout::TargetOnly => Layout::Overlay,
             };
+            self.frame = None;
             self.changed();
         }
         if shot {
@@ -406,7 +531,7 @@ impl Viewer {
             self.request_window_screenshot(ctx);
         }
         if home {
-            self.camera = Camera::default();
+            self.home();
         }
         if orbit != (0.0, 0.0) {
             self.camera.orbit(orbit.0, orbit.1);
@@ -437,7 +562,7 @@ impl Viewer {
             });
             ui.menu_button("View", |ui| {
                 if ui.button("Reset camera (Home)").clicked() {
-                    self.camera = Camera::default();
+                    self.home();
                     ui.close();
                 }
                 if ui.button("Toggle heat map (H)").clicked() {
@@ -445,7 +570,7 @@ impl Viewer {
                     ui.close();
                 }
                 if ui.button("Toggle landmarks (L)").clicked() {
-                    self.show_landmarks = !self.show_landmarks;
+                    self.toggle_landmarks();
                     ui.close();
                 }
             });
@@ -471,6 +596,10 @@ impl Viewer {
             if ui.button("Open").clicked() || enter {
                 let p = PathBuf::from(self.open_text.trim());
                 self.open(&p);
+            }
+            if let Some(l) = &self.loading {
+                ui.spinner();
+                ui.label(format!("opening {}", file_name(&l.path)));
             }
         });
     }
@@ -553,7 +682,46 @@ impl Viewer {
                         ui.label("no landmark file beside the mesh");
                     }
                 }
+                changed |= ui
+                    .checkbox(&mut self.show_landmarks, "Show landmarks (L)")
+                    .changed();
+            }
+            Some(Document::Fit(f)) => {
+                ui.heading("Fit");
+                file_label(ui, &f.dir);
+                if let Some(m) = &f.result.model {
+                    ui.label(format!("model: {m}"));
+                }
+                ui.label(format!(
+                    "photo {}: {}×{} px",
+                    f.result.photo,
+                    f.photo.width(),
+                    f.photo.height()
+                ));
+                ui.add(egui::Slider::new(&mut self.blend, 0.0..=1.0).text("rendering over photo"));
                 ui.checkbox(&mut self.show_landmarks, "Show landmarks (L)");
+                let lms = &f.result.landmarks;
+                if !lms.is_empty() {
+                    let mean = lms
+                        .iter()
+                        .map(|l| {
+                            ((l.fitted[0] - l.target[0]).powi(2)
+                                + (l.fitted[1] - l.target[1]).powi(2))
+                            .sqrt()
+                        })
+                        .sum::<f64>()
+                        / lms.len() as f64;
+                    ui.label(format!(
+                        "{} landmarks, fitted to target: mean {mean:.1} px",
+                        lms.len()
+                    ));
+                    ui.label("green ring: target, red dot: fitted");
+                }
+                let tr = &f.result.trace;
+                ui.label(format!("chain: {} steps", tr.log_likelihood.len()));
+                if let Some(a) = tr.acceptance() {
+                    ui.label(format!("acceptance {:.1}%", 100.0 * a));
+                }
             }
             Some(Document::Registration(r)) => {
                 ui.heading(format!("Registration {}", r.name));
@@ -570,6 +738,7 @@ impl Viewer {
                 ui.radio_value(&mut layout, Layout::TargetOnly, "Target only");
                 if layout != self.layout {
                     self.layout = layout;
+                    self.frame = None;
                     changed = true;
                 }
                 let mut heat_on = self.colouring == Colouring::Heat;
@@ -653,41 +822,34 @@ impl Viewer {
                 });
             return;
         }
-        let avail = ui.available_size();
-        let side = avail.x.min(avail.y).max(16.0);
-        let ppp = ui.ctx().pixels_per_point();
-        if self.refresh_image((side * ppp).round() as u32) || self.texture.is_none() {
-            // texture updated below
+        if matches!(self.doc, Some(Document::Fit(_))) {
+            self.fit_view(ui);
+            return;
         }
-        let Some(img) = &self.image else {
+        let avail = ui.available_size().max(Vec2::splat(16.0));
+        let ppp = ui.ctx().pixels_per_point();
+        let size = [
+            (avail.x * ppp).round() as u32,
+            (avail.y * ppp).round() as u32,
+        ];
+        if self.gpu.is_none() {
+            ui.label("The 3D view needs the wgpu renderer (no GPU device was found).");
+            return;
+        }
+        if let Err(e) = self.refresh_view(size, 4.0 * ppp) {
+            self.status = format!("3D view: {e}");
+        }
+        let Some(tex) = self.texture else {
             ui.label("Nothing open.");
             return;
         };
-        if self.texture_key != self.image_key || self.texture.is_none() {
-            let ci =
-                ColorImage::from_rgb([img.width() as usize, img.height() as usize], img.as_raw());
-            match &mut self.texture {
-                Some(t) => t.set(ci, egui::TextureOptions::LINEAR),
-                None => {
-                    self.texture = Some(ui.ctx().load_texture(
-                        "view",
-                        ci,
-                        egui::TextureOptions::LINEAR,
-                    ))
-                }
-            }
-            self.texture_key = self.image_key;
-        }
-        let tex = self.texture.as_ref().expect("set above");
-        let (rect, resp) = ui.allocate_exact_size(Vec2::splat(side), Sense::click_and_drag());
+        // The camera the shown image was rendered with (interaction below moves self.camera).
+        let cam = self.camera;
+        let (rect, resp) = ui.allocate_exact_size(avail, Sense::click_and_drag());
         resp.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Image, true, "3D view"));
-        let uv = self.camera.uv();
-        let uv_rect = Rect::from_min_max(
-            Pos2::new(uv[0] as f32, uv[1] as f32),
-            Pos2::new(uv[2] as f32, uv[3] as f32),
-        );
-        ui.painter().image(tex.id(), rect, uv_rect, Color32::WHITE);
-        // Interaction.
+        let full = Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0));
+        ui.painter().image(tex, rect, full, Color32::WHITE);
+        // Interaction: the surface under the pointer follows it when panning.
         if resp.dragged_by(egui::PointerButton::Primary) {
             let d = resp.drag_delta();
             self.camera.orbit(d.x as f64 * 0.5, d.y as f64 * 0.5);
@@ -696,8 +858,8 @@ impl Viewer {
             || resp.dragged_by(egui::PointerButton::Middle)
         {
             let d = resp.drag_delta();
-            self.camera
-                .pan_by(d.x as f64 / side as f64, d.y as f64 / side as f64);
+            let h = rect.height() as f64;
+            self.camera.pan_by(d.x as f64 / h, d.y as f64 / h);
         }
         if resp.hovered() {
             let scroll = ui.input(|i| i.smooth_scroll_delta.y);
@@ -705,32 +867,34 @@ impl Viewer {
                 self.camera.zoom_by((scroll as f64 * 0.005).exp());
             }
         }
-        // Landmarks.
-        if self.show_landmarks {
-            if let (Some(Document::Mesh(m)), Some(scene)) = (&self.doc, &self.scene) {
-                if let Some((_, lms)) = &m.landmarks {
-                    let pts: Vec<[f64; 3]> = lms.iter().map(|l| l.point).collect();
-                    let proj = scene.project(&pts, &self.camera.view());
-                    let to_screen = |p: [f64; 2]| {
-                        let u = (p[0] - uv[0]) / (uv[2] - uv[0]);
-                        let v = (p[1] - uv[1]) / (uv[3] - uv[1]);
-                        rect.min + Vec2::new(u as f32 * rect.width(), v as f32 * rect.height())
+        // Labels of the landmarks whose markers the depth test let through (last render).
+        let mut drawn = Vec::new();
+        if let (Some(Document::Mesh(m)), Some(frame), true) =
+            (&self.doc, self.frame, self.show_landmarks)
+        {
+            if let Some((_, lms)) = &m.landmarks {
+                let aspect = rect.width() as f64 / rect.height() as f64;
+                let painter = ui.painter_at(rect);
+                for (l, visible) in lms.iter().zip(&self.landmark_visible) {
+                    let rel = [0, 1, 2].map(|k| l.point[k] - frame.centre[k]);
+                    let (true, Some(p)) = (*visible, cam.project(&frame, aspect, rel, [0.0; 3]))
+                    else {
+                        continue;
                     };
-                    let painter = ui.painter_at(rect);
-                    for (l, p) in lms.iter().zip(proj) {
-                        let s = to_screen(p);
-                        painter.circle_filled(s, 3.0, Color32::from_rgb(220, 30, 30));
-                        painter.text(
-                            s + Vec2::new(4.0, -4.0),
-                            egui::Align2::LEFT_BOTTOM,
-                            &l.id,
-                            egui::FontId::proportional(10.0),
-                            Color32::from_rgb(120, 0, 0),
-                        );
-                    }
+                    let s = rect.min
+                        + Vec2::new(p[0] as f32 * rect.width(), p[1] as f32 * rect.height());
+                    drawn.push(l.id.clone());
+                    painter.text(
+                        s + Vec2::new(5.0, -5.0),
+                        egui::Align2::LEFT_BOTTOM,
+                        &l.id,
+                        egui::FontId::proportional(11.0),
+                        Color32::from_rgb(110, 0, 0),
+                    );
                 }
             }
         }
+        self.labels_drawn = drawn;
         // Colour bar.
         if let Some((title, max)) = self.heat_legend() {
             let bar = Rect::from_min_size(
@@ -782,12 +946,135 @@ impl Viewer {
         }
     }
 
+    /// A fit: the photo with the rendering blended over it and the landmarks, aspect kept.
+    fn fit_view(&mut self, ui: &mut egui::Ui) {
+        let Some(Document::Fit(f)) = &self.doc else {
+            return;
+        };
+        let [photo, rendering] = self.fit_textures.get_or_insert_with(|| {
+            let tex = |name: &str, img: &image::RgbaImage| {
+                let size = [img.width() as usize, img.height() as usize];
+                ui.ctx().load_texture(
+                    name,
+                    ColorImage::from_rgba_unmultiplied(size, img.as_raw()),
+                    egui::TextureOptions::LINEAR,
+                )
+            };
+            [
+                tex("fit photo", &f.photo),
+                tex("fit rendering", &f.rendering),
+            ]
+        });
+        let avail = ui.available_size().max(Vec2::splat(16.0));
+        let (w, h) = (f.photo.width() as f32, f.photo.height() as f32);
+        let scale = (avail.x / w).min(avail.y / h);
+        let (rect, resp) = ui.allocate_exact_size(Vec2::new(w, h) * scale, Sense::hover());
+        resp.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Image, true, "fit view"));
+        let full = Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0));
+        let painter = ui.painter_at(rect);
+        painter.image(photo.id(), rect, full, Color32::WHITE);
+        let a = (self.blend.clamp(0.0, 1.0) * 255.0).round() as u8;
+        painter.image(rendering.id(), rect, full, Color32::from_white_alpha(a));
+        if self.show_landmarks {
+            let at = |p: [f64; 2]| rect.min + Vec2::new(p[0] as f32, p[1] as f32) * scale;
+            for l in &f.result.landmarks {
+                let (t, q) = (at(l.target), at(l.fitted));
+                painter.line_segment([t, q], (1.0, Color32::YELLOW));
+                painter.circle_stroke(t, 4.0, (1.5, Color32::from_rgb(0, 200, 60)));
+                painter.circle_filled(q, 2.5, Color32::from_rgb(230, 20, 20));
+            }
+        }
+    }
+
+    /// The chain's log-likelihood against its step.
+    fn trace_panel(&self, ui: &mut egui::Ui) {
+        let Some(Document::Fit(f)) = &self.doc else {
+            return;
+        };
+        let ll = &f.result.trace.log_likelihood;
+        ui.label("Log-likelihood trace");
+        let (rect, resp) =
+            ui.allocate_exact_size(Vec2::new(ui.available_width(), 140.0), Sense::hover());
+        resp.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Image, true, "trace plot"));
+        let painter = ui.painter_at(rect);
+        painter.rect_filled(rect, 2.0, Color32::from_gray(250));
+        if ll.is_empty() {
+            painter.text(
+                rect.center(),
+                egui::Align2::CENTER_CENTER,
+                "no trace",
+                egui::FontId::proportional(12.0),
+                Color32::GRAY,
+            );
+            return;
+        }
+        let (lo, hi) = ll
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                (a.min(v), b.max(v))
+            });
+        let span = if hi > lo { hi - lo } else { 1.0 };
+        let plot = rect
+            .shrink2(Vec2::new(60.0, 14.0))
+            .translate(Vec2::new(25.0, 0.0));
+        let n = ll.len();
+        // At most ~2 points per pixel column: long chains stay cheap to draw.
+        let stride = (n / (2 * plot.width().max(1.0) as usize)).max(1);
+        let pts: Vec<Pos2> = (0..n)
+            .step_by(stride)
+            .chain(std::iter::once(n - 1))
+            .map(|i| {
+                let x = plot.left() + plot.width() * i as f32 / (n - 1).max(1) as f32;
+                let y = plot.bottom() - plot.height() * ((ll[i] - lo) / span) as f32;
+                Pos2::new(x, y)
+            })
+            .collect();
+        painter.add(egui::Shape::line(
+            pts,
+            (1.2, Color32::from_rgb(30, 80, 200)),
+        ));
+        let font = egui::FontId::proportional(11.0);
+        let ink = Color32::from_gray(40);
+        painter.text(
+            plot.left_top(),
+            egui::Align2::RIGHT_TOP,
+            format!("{hi:.1} "),
+            font.clone(),
+            ink,
+        );
+        painter.text(
+            plot.left_bottom(),
+            egui::Align2::RIGHT_BOTTOM,
+            format!("{lo:.1} "),
+            font.clone(),
+            ink,
+        );
+        painter.text(
+            plot.right_bottom() + Vec2::new(0.0, 2.0),
+            egui::Align2::RIGHT_TOP,
+            format!("step {}", n - 1),
+            font.clone(),
+            ink,
+        );
+        painter.text(
+            plot.left_bottom() + Vec2::new(0.0, 2.0),
+            egui::Align2::LEFT_TOP,
+            "0",
+            font,
+            ink,
+        );
+    }
+
     /// The whole UI, also used by the tests through egui_kittest.
     pub fn show(&mut self, ui: &mut egui::Ui) {
         let t = Instant::now();
         let ctx = ui.ctx().clone();
         if let Some(msg) = self.pending_window_shot.lock().unwrap().take() {
             self.status = msg;
+        }
+        self.poll_loading();
+        if self.loading.is_some() {
+            ctx.request_repaint_after(Duration::from_millis(50));
         }
         self.shortcuts(&ctx);
         if let Some(step) = self.auto_orbit {
@@ -809,6 +1096,9 @@ impl Viewer {
         }
         if matches!(self.doc, Some(Document::Registration(_))) && self.error.is_none() {
             egui::Panel::bottom("report").show(ui, |ui| self.report_panel(ui));
+        }
+        if matches!(self.doc, Some(Document::Fit(_))) && self.error.is_none() {
+            egui::Panel::bottom("trace").show(ui, |ui| self.trace_panel(ui));
         }
         egui::Panel::left("controls")
             .default_size(300.0)

@@ -3,9 +3,11 @@
 //! [`open`] picks the kind from the path: a directory with `report.json` is a registration
 //! result; `.h5` is a prior or model (statismo layout, either one model at the root as this
 //! project writes, or BFM-2017's `/shape`, `/expression`, `/color` groups); `.ply`/`.obj` is a
-//! mesh, shown with the landmarks of a file beside it with the same stem, if any.
+//! mesh, shown with the landmarks of a file beside it with the same stem, if any; a directory
+//! with `fit.json` is a fit of a model to a photo ([`facemorph::fit::result`]).
 
 use facemorph::cli::files;
+use facemorph::fit::result::{self as fit, FitFolder};
 use facemorph::gp::LowRankGp;
 use facemorph::landmarks::{self, Landmark};
 use facemorph::mesh::TriangleMesh;
@@ -169,6 +171,7 @@ pub enum Document {
     Model(Box<Model>),
     Mesh(Box<MeshDoc>),
     Registration(Box<Registration>),
+    Fit(Box<FitFolder>),
 }
 
 impl Document {
@@ -178,6 +181,7 @@ impl Document {
             Document::Model(_) => "model",
             Document::Mesh(_) => "mesh",
             Document::Registration(_) => "registration",
+            Document::Fit(_) => "fit",
         }
     }
     pub fn path(&self) -> &Path {
@@ -185,19 +189,29 @@ impl Document {
             Document::Model(m) => &m.path,
             Document::Mesh(m) => &m.path,
             Document::Registration(r) => &r.dir,
+            Document::Fit(f) => &f.dir,
         }
     }
 }
 
 /// Opens any file the viewer understands. Errors are one human-readable message.
 pub fn open(path: &Path) -> Result<Document, String> {
+    let fit_doc = |p: &Path| {
+        fit::read(p)
+            .map(|f| Document::Fit(Box::new(f)))
+            .map_err(|e| e.to_string())
+    };
     if path.is_dir() {
         if path.join("report.json").is_file() {
             return open_registration(path).map(|r| Document::Registration(Box::new(r)));
         }
+        if path.join(fit::FILE).is_file() {
+            return fit_doc(path);
+        }
         return Err(format!(
-            "{}: a folder, but not a registration result (no report.json)",
-            path.display()
+            "{}: a folder, but neither a registration result (no report.json) nor a fit (no {})",
+            path.display(),
+            fit::FILE
         ));
     }
     if !path.exists() {
@@ -210,13 +224,14 @@ pub fn open(path: &Path) -> Result<Document, String> {
     match ext.as_deref() {
         Some("h5") | Some("hdf5") => open_model(path).map(|m| Document::Model(Box::new(m))),
         Some("ply") | Some("obj") => open_mesh(path).map(|m| Document::Mesh(Box::new(m))),
+        Some("json") if path.file_name().is_some_and(|n| n == fit::FILE) => fit_doc(path),
         Some("json") if path.file_name().is_some_and(|n| n == "report.json") => {
             let dir = path.parent().unwrap_or(Path::new("."));
             open_registration(dir).map(|r| Document::Registration(Box::new(r)))
         }
         _ => Err(format!(
             "{}: unknown kind of file (expected a .h5 prior or model, a .ply/.obj mesh, or a \
-             registration folder)",
+             registration or fit folder)",
             path.display()
         )),
     }

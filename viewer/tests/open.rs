@@ -2,9 +2,7 @@
 
 mod common;
 use common::Fixtures;
-use facemorph_viewer::app::{Colouring, Layout};
-use facemorph_viewer::doc::{self, Document};
-use facemorph_viewer::Viewer;
+use facemorph_viewer::doc::{self, Document, PartKind};
 
 #[test]
 fn opens_a_prior_with_kernel_info_and_sd() {
@@ -95,49 +93,68 @@ fn corrupt_files_give_errors_not_panics() {
 }
 
 #[test]
-fn viewer_state_shows_errors_and_re_renders_only_on_change() {
+fn opens_a_bfm_2017_layout_with_expression_and_colour() {
     let f = Fixtures::new();
-    let bad = f.path("bad.h5");
-    std::fs::write(&bad, b"garbage").unwrap();
-    let mut v = Viewer::new(Some(&bad));
-    assert!(v.error.is_some() && v.doc.is_none());
-    assert!(!v.refresh_image(200));
-
-    v.open(&f.prior());
-    assert!(v.error.is_none());
-    assert!(v.refresh_image(200));
-    let first = v.image().unwrap().clone();
-    assert!(!v.refresh_image(200), "nothing changed: no re-render");
-    assert_eq!(v.renders, 1);
-    v.camera.pan_by(0.1, 0.0);
-    assert!(!v.refresh_image(200), "panning does not re-render");
-    v.alphas[0][0] = 2.5;
-    v.changed();
-    assert!(v.refresh_image(200));
-    assert_ne!(v.image().unwrap(), &first);
-    v.reset();
-    v.refresh_image(200);
-    assert_eq!(v.image().unwrap(), &first, "reset gives the mean back");
-    v.random_sample();
-    assert!(v.alphas[0].iter().any(|a| *a != 0.0));
-    v.toggle_heat();
-    assert_eq!(v.colouring, Colouring::Heat);
-    assert!(v.refresh_image(200));
-    v.camera.orbit(30.0, 0.0);
-    assert!(v.refresh_image(200));
-    let shot = f.path("shot.png");
-    v.save_view_png(&shot).unwrap();
-    assert_eq!(image::open(&shot).unwrap().width(), 200);
-
-    v.open(&f.registration());
-    for layout in [
-        Layout::Overlay,
-        Layout::SideBySide,
-        Layout::RegisteredOnly,
-        Layout::TargetOnly,
-    ] {
-        v.layout = layout;
-        v.changed();
-        assert!(v.refresh_image(150));
+    let d = doc::open(&f.bfm()).unwrap();
+    let Document::Model(m) = &d else {
+        panic!("not a model")
+    };
+    assert!(!m.is_prior);
+    let kinds: Vec<_> = m.parts.iter().map(|p| p.kind).collect();
+    assert_eq!(
+        kinds,
+        [PartKind::Shape, PartKind::Expression, PartKind::Colour]
+    );
+    assert_eq!(m.parts[1].gp.rank(), 6);
+    // The mean: the reference shape in the colour's mean.
+    let alphas: Vec<Vec<f64>> = m.parts.iter().map(|p| vec![0.0; p.gp.rank()]).collect();
+    let (pos, colours) = m.instance(&alphas);
+    let c = colours.expect("a colour part");
+    assert!(c.iter().all(|c| c.iter().all(|v| (v - 0.6).abs() < 1e-6)));
+    for (a, b) in pos.iter().zip(&m.reference.positions) {
+        assert!((0..3).all(|k| (a[k] - b[k]).abs() < 1e-4));
     }
+    // An expression coefficient moves the face; a colour coefficient recolours it.
+    let mut moved = alphas.clone();
+    moved[1][0] = 2.0;
+    moved[2][0] = 2.0;
+    let (pos2, c2) = m.instance(&moved);
+    assert!(pos2
+        .iter()
+        .zip(&pos)
+        .any(|(a, b)| (a[2] - b[2]).abs() > 0.1));
+    assert!(c2
+        .unwrap()
+        .iter()
+        .zip(&c)
+        .any(|(a, b)| (0..3).any(|k| (a[k] - b[k]).abs() > 0.01)));
+    // A /color part that does not match /shape is refused with a message naming it.
+    let bad = f.path("bad-bfm.h5");
+    let file = facemorph::model::statismo::create_file(&bad).unwrap();
+    let shape = facemorph::cli::files::into_statismo(common::small_gp(24, 4), Default::default());
+    let small = facemorph::cli::files::into_statismo(common::small_gp(10, 4), Default::default());
+    facemorph::model::statismo::write_in_group(&file, "shape", &shape).unwrap();
+    facemorph::model::statismo::write_in_group(&file, "color", &small).unwrap();
+    drop(file);
+    assert!(doc::open(&bad).unwrap_err().contains("/color"));
+}
+
+#[test]
+fn opens_a_fit_folder_and_refuses_broken_ones() {
+    let f = Fixtures::new();
+    let dir = f.fit();
+    for p in [dir.clone(), dir.join("fit.json")] {
+        let d = doc::open(&p).unwrap();
+        assert_eq!(d.kind(), "fit");
+        let Document::Fit(fit) = &d else {
+            unreachable!()
+        };
+        assert_eq!(fit.result.landmarks.len(), 3);
+        assert_eq!(fit.result.trace.log_likelihood.len(), 500);
+        assert_eq!(fit.photo.dimensions(), (160, 120));
+    }
+    std::fs::write(dir.join("rendering.png"), b"not a png").unwrap();
+    assert!(doc::open(&dir).unwrap_err().contains("rendering.png"));
+    std::fs::remove_file(dir.join("fit.json")).unwrap();
+    assert!(doc::open(&dir).unwrap_err().contains("fit.json"));
 }

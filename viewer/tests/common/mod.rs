@@ -1,10 +1,12 @@
 //! Small files of every kind the viewer opens, written with the library's own writers.
 #![allow(dead_code)]
 
-use facemorph::cli::files::write_gp;
+use facemorph::cli::files::{into_statismo, write_gp};
+use facemorph::fit::result::{self as fit, FitLandmark, FitResult, Trace};
 use facemorph::gp::LowRankGp;
 use facemorph::landmarks::{self, Landmark};
 use facemorph::mesh::TriangleMesh;
+use facemorph::model::statismo;
 use facemorph::model::statismo::ModelInfo;
 use std::path::{Path, PathBuf};
 
@@ -90,6 +92,71 @@ impl Fixtures {
         };
         write_gp(&p, small_gp(24, 25), info).unwrap();
         p
+    }
+
+    /// A model in BFM-2017's layout: /shape, /expression (zero mean) and /color (RGB mean).
+    pub fn bfm(&self) -> PathBuf {
+        let p = self.path("bfm-like.h5");
+        let info = ModelInfo {
+            build_time: "2026-01-01T00:00:00Z".into(),
+            builder_name: "facemorph test model".into(),
+            parameters: vec![],
+        };
+        let shape = into_statismo(small_gp(24, 10), info.clone());
+        let mut expression = into_statismo(small_gp(24, 6), info.clone());
+        expression.mean.iter_mut().for_each(|v| *v = 0.0);
+        let mut colour = into_statismo(small_gp(24, 5), info);
+        colour.mean.iter_mut().for_each(|v| *v = 0.6);
+        colour.variance.iter_mut().for_each(|v| *v = 100.0);
+        let file = statismo::create_file(&p).unwrap();
+        statismo::write_in_group(&file, "shape", &shape).unwrap();
+        statismo::write_in_group(&file, "expression", &expression).unwrap();
+        statismo::write_in_group(&file, "color", &colour).unwrap();
+        p
+    }
+
+    /// A fit folder: a striped photo, a disc-shaped rendering, 3 landmarks, a rising trace.
+    pub fn fit(&self) -> PathBuf {
+        let dir = self.path("fit-000");
+        let (w, h) = (160u32, 120u32);
+        let photo = image::RgbaImage::from_fn(w, h, |x, y| {
+            image::Rgba([(x * 255 / w) as u8, 90, (y * 255 / h) as u8, 255])
+        });
+        let rendering = image::RgbaImage::from_fn(w, h, |x, y| {
+            let r2 = (x as f64 - 80.0).powi(2) + (y as f64 - 60.0).powi(2);
+            let a = if r2 < 40.0f64.powi(2) { 255 } else { 0 };
+            image::Rgba([230, 190, 160, a])
+        });
+        let result = FitResult {
+            photo: "photo.png".into(),
+            rendering: "rendering.png".into(),
+            model: Some("model.h5".into()),
+            landmarks: vec![
+                FitLandmark {
+                    id: "36".into(),
+                    target: [60.0, 50.0],
+                    fitted: [63.0, 52.0],
+                },
+                FitLandmark {
+                    id: "45".into(),
+                    target: [100.0, 50.0],
+                    fitted: [98.0, 49.0],
+                },
+                FitLandmark {
+                    id: "57".into(),
+                    target: [80.0, 90.0],
+                    fitted: [80.0, 86.0],
+                },
+            ],
+            trace: Trace {
+                log_likelihood: (0..500)
+                    .map(|i| -1000.0 * (-(i as f64) / 80.0).exp() - 50.0)
+                    .collect(),
+                accepted: (0..500).map(|i| i % 3 == 0).collect(),
+            },
+        };
+        fit::write(&dir, &result, &photo, &rendering).unwrap();
+        dir
     }
 
     pub fn mesh_with_landmarks(&self) -> PathBuf {
