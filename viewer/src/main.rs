@@ -3,7 +3,7 @@
 //! times (timing runs); `--bench-orbit FILE` times re-renders of FILE's 3D view without a window,
 //! against the library's CPU preview renderer in the same process.
 
-use facemorph_viewer::render3d::headless_render_state;
+use facemorph_viewer::render3d::{headless_render_state, samples};
 use facemorph_viewer::Viewer;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -137,7 +137,8 @@ fn bench_orbit(path: &std::path::Path) {
     );
     println!("first render incl. upload: {first:.1} ms");
     println!(
-        "orbit re-render, wgpu 4x MSAA: median {g:.1} ms (min {gmin:.1}, max {gmax:.1}, 20 renders)"
+        "orbit re-render, wgpu ({}x MSAA): median {g:.1} ms (min {gmin:.1}, max {gmax:.1}, 20 renders)",
+        samples(&rs)
     );
     println!(
         "orbit re-render, CPU preview renderer (baseline): median {c:.1} ms (min {cmin:.1}, max {cmax:.1}, 5 renders)"

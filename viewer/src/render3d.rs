@@ -1,5 +1,5 @@
-//! The 3D view rendered by wgpu on egui's own device (`shaders/mesh.wgsl`): 4× multisampled,
-//! depth-tested, lit in the shader, resolved into a texture that egui shows as an image. Meshes
+//! The 3D view rendered by wgpu on egui's own device (`shaders/mesh.wgsl`): multisampled (on
+//! GPUs), depth-tested, lit in the shader, resolved into a texture that egui shows as an image. Meshes
 //! are uploaded only when the scene changes; an orbit, zoom or pan only rewrites two matrices.
 //! Landmark markers are drawn inside occlusion queries, so the labels the UI draws on top follow
 //! exactly the markers the depth test let through.
@@ -11,7 +11,14 @@ use eframe::egui_wgpu::{self, wgpu, RenderState};
 use egui::mutex::RwLock;
 use std::sync::Arc;
 
-const SAMPLES: u32 = 4;
+/// Multisampling on GPUs; a CPU rasterizer (lavapipe) pays for every sample (800² px, 106k
+/// triangles there: 68 ms at 4×, 24 ms at 1×), so it renders one.
+pub fn samples(rs: &RenderState) -> u32 {
+    match rs.adapter.get_info().device_type {
+        wgpu::DeviceType::Cpu => 1,
+        _ => 4,
+    }
+}
 const COLOUR: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 const DEPTH: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 /// Background (sRGB), as the library's preview pictures.
@@ -44,7 +51,7 @@ struct GpuItem {
 
 struct Target {
     size: [u32; 2],
-    msaa: wgpu::TextureView,
+    msaa: Option<wgpu::TextureView>,
     depth: wgpu::TextureView,
     resolve: wgpu::Texture,
     resolve_view: wgpu::TextureView,
@@ -59,6 +66,7 @@ struct Markers {
 }
 
 pub struct MeshView {
+    samples: u32,
     device: wgpu::Device,
     queue: wgpu::Queue,
     renderer: Arc<RwLock<egui_wgpu::Renderer>>,
@@ -146,6 +154,11 @@ fn linear(c: u8) -> f64 {
 
 impl MeshView {
     pub fn new(rs: &RenderState) -> MeshView {
+        MeshView::with_samples(rs, samples(rs))
+    }
+
+    /// `samples` per pixel: 1 or 4 (what WebGPU guarantees for these formats).
+    pub fn with_samples(rs: &RenderState, samples: u32) -> MeshView {
         let device = rs.device.clone();
         let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("mesh.wgsl"),
@@ -186,7 +199,7 @@ impl MeshView {
                     bias: Default::default(),
                 }),
                 multisample: wgpu::MultisampleState {
-                    count: SAMPLES,
+                    count: samples,
                     ..Default::default()
                 },
                 fragment: Some(wgpu::FragmentState {
@@ -229,6 +242,7 @@ impl MeshView {
             std::mem::size_of::<Globals>() as u64,
         );
         MeshView {
+            samples,
             device,
             queue: rs.queue.clone(),
             renderer: rs.renderer.clone(),
@@ -357,8 +371,8 @@ impl MeshView {
         let view = |t: &wgpu::Texture| t.create_view(&Default::default());
         let target = Target {
             size,
-            msaa: view(&texture(COLOUR, SAMPLES, attach)),
-            depth: view(&texture(DEPTH, SAMPLES, attach)),
+            msaa: (self.samples > 1).then(|| view(&texture(COLOUR, self.samples, attach))),
+            depth: view(&texture(DEPTH, self.samples, attach)),
             resolve_view: view(&resolve),
             resolve,
         };
@@ -413,9 +427,9 @@ impl MeshView {
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("3D view"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &target.msaa,
+                    view: target.msaa.as_ref().unwrap_or(&target.resolve_view),
                     depth_slice: None,
-                    resolve_target: Some(&target.resolve_view),
+                    resolve_target: target.msaa.as_ref().map(|_| &target.resolve_view),
                     ops: wgpu::Operations {
                         load: wgpu::LoadOp::Clear(wgpu::Color {
                             r: bg[0],
@@ -423,7 +437,12 @@ impl MeshView {
                             b: bg[2],
                             a: 1.0,
                         }),
-                        store: wgpu::StoreOp::Discard,
+                        // The resolve target keeps the picture; multisamples are not needed after.
+                        store: if target.msaa.is_some() {
+                            wgpu::StoreOp::Discard
+                        } else {
+                            wgpu::StoreOp::Store
+                        },
                     },
                 })],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
@@ -593,19 +612,25 @@ mod tests {
         // On the surface, behind it, in front of it.
         scene.markers = vec![[2.0, 3.0, 0.0], [-4.0, 1.0, -5.0], [6.0, -6.0, 4.0]];
         let frame = scene.frame();
-        let mut view = MeshView::new(&rs);
-        view.set_scene(&scene, &frame);
+        for samples in [1, 4] {
+            let mut view = MeshView::with_samples(&rs, samples);
+            view.set_scene(&scene, &frame);
+            check(&mut view, &scene, &frame);
+        }
+    }
+
+    fn check(view: &mut MeshView, scene: &Scene, frame: &Frame) {
         let size = [240, 180];
         let aspect = 240.0 / 180.0;
         for (yaw, pitch) in [(0.0, 0.0), (25.0, -15.0), (-40.0, 30.0)] {
             let mut cam = Camera::default();
             cam.orbit(yaw, pitch);
-            view.render(size, &cam, &frame, 3.0).unwrap();
+            view.render(size, &cam, frame, 3.0).unwrap();
             assert_eq!(view.visible, [true, false, true], "yaw {yaw} pitch {pitch}");
             let img = view.read_pixels().unwrap();
             let px = |p: [f64; 3]| {
                 let rel = [0, 1, 2].map(|k| p[k] - frame.centre[k]);
-                let f = cam.project(&frame, aspect, rel, [0.0; 3]).unwrap();
+                let f = cam.project(frame, aspect, rel, [0.0; 3]).unwrap();
                 img.get_pixel((f[0] * 240.0) as u32, (f[1] * 180.0) as u32)
                     .0
             };
@@ -628,14 +653,14 @@ mod tests {
         for yaw in [0.0, 75.0] {
             let mut cam = Camera::default();
             cam.orbit(yaw, 0.0);
-            view.render(size, &cam, &frame, 3.0).unwrap();
+            view.render(size, &cam, frame, 3.0).unwrap();
             let img = view.read_pixels().unwrap();
             let rel = [
                 -3.0 - frame.centre[0],
                 -2.0 - frame.centre[1],
                 -frame.centre[2],
             ];
-            let f = cam.project(&frame, aspect, rel, [0.0; 3]).unwrap();
+            let f = cam.project(frame, aspect, rel, [0.0; 3]).unwrap();
             brightness.push(
                 img.get_pixel((f[0] * 240.0) as u32, (f[1] * 180.0) as u32)
                     .0[0],
