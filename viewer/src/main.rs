@@ -106,6 +106,19 @@ fn bench_orbit(path: &std::path::Path) {
         v.wait_gpu();
         gpu.push(t.elapsed().as_secs_f64() * 1e3);
     }
+    // A slider move: the instance, normals and upload, then the render.
+    let mut slider = Vec::new();
+    if !v.alphas.is_empty() {
+        for i in 0..10 {
+            v.alphas[0][0] = 0.3 * (i + 1) as f64;
+            v.changed();
+            let t = Instant::now();
+            v.refresh_view(size, 4.0).unwrap_or_else(|e| fail(&e));
+            v.wait_gpu();
+            slider.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+        v.reset();
+    }
     let scene = v.build_scene().expect("a document is open");
     let item = &scene.items[0];
     let mut cpu = Vec::new();
@@ -144,4 +157,10 @@ fn bench_orbit(path: &std::path::Path) {
         "orbit re-render, CPU preview renderer (baseline): median {c:.1} ms (min {cmin:.1}, max {cmax:.1}, 5 renders)"
     );
     println!("ratio CPU / wgpu: {:.2}", c / g);
+    if !slider.is_empty() {
+        let (s, smin, smax) = median(slider);
+        println!(
+            "slider move (instance, normals, upload, render): median {s:.1} ms (min {smin:.1}, max {smax:.1}, 10 moves)"
+        );
+    }
 }
