@@ -111,6 +111,12 @@ pub fn read(path: &Path) -> Result<FitFolder> {
     };
     let photo = load(&result.photo)?;
     let rendering = load(&result.rendering)?;
+    if photo.width() == 0 || photo.height() == 0 {
+        return Err(Error::file(
+            &dir.join(&result.photo),
+            "the photo has no pixels",
+        ));
+    }
     if photo.dimensions() != rendering.dimensions() {
         return Err(Error::file(
             &dir.join(&result.rendering),
