@@ -282,27 +282,35 @@ impl Context {
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::msg(format!("GPU dispatch failed: {e}")));
         }
-        let slice = staging.slice(..);
-        let (tx, rx) = std::sync::mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
-        });
-        self.device
-            .poll(wgpu::PollType::Wait {
-                submission_index: None,
-                timeout: None,
-            })
-            .map_err(|e| Error::msg(format!("GPU poll failed: {e}")))?;
-        rx.recv()
-            .map_err(|_| Error::msg("GPU read-back was dropped"))?
-            .map_err(|e| Error::msg(format!("GPU read-back failed: {e}")))?;
-        let data = slice
-            .get_mapped_range()
-            .map_err(|e| Error::msg(format!("GPU read-back failed: {e}")))?[..out_bytes as usize]
-            .to_vec();
-        staging.unmap();
+        let mut data = read_mapped(&self.device, &staging)?;
+        data.truncate(out_bytes as usize);
         Ok(data)
     }
+}
+
+/// Maps `buffer` (MAP_READ, its copies already submitted), waits for the device and copies the
+/// bytes out. Shared with the viewer, which reads back from egui's device.
+pub fn read_mapped(device: &wgpu::Device, buffer: &wgpu::Buffer) -> Result<Vec<u8>> {
+    let slice = buffer.slice(..);
+    let (tx, rx) = std::sync::mpsc::channel();
+    slice.map_async(wgpu::MapMode::Read, move |r| {
+        let _ = tx.send(r);
+    });
+    device
+        .poll(wgpu::PollType::Wait {
+            submission_index: None,
+            timeout: None,
+        })
+        .map_err(|e| Error::msg(format!("GPU poll failed: {e}")))?;
+    rx.recv()
+        .map_err(|_| Error::msg("GPU read-back was dropped"))?
+        .map_err(|e| Error::msg(format!("GPU read-back failed: {e}")))?;
+    let data = slice
+        .get_mapped_range()
+        .map_err(|e| Error::msg(format!("GPU read-back failed: {e}")))?
+        .to_vec();
+    buffer.unmap();
+    Ok(data)
 }
 
 /// Split `total` items into chunks of at most `max` for dispatches.

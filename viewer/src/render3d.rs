@@ -489,28 +489,8 @@ impl MeshView {
         Ok(self.texture_id.expect("registered with the target"))
     }
 
-    /// Maps `buffer` (MAP_READ) and copies it out, waiting for the GPU.
     fn read(&self, buffer: &wgpu::Buffer) -> Result<Vec<u8>, String> {
-        let slice = buffer.slice(..);
-        let (tx, rx) = std::sync::mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
-        });
-        self.device
-            .poll(wgpu::PollType::Wait {
-                submission_index: None,
-                timeout: None,
-            })
-            .map_err(|e| format!("GPU poll failed: {e}"))?;
-        rx.recv()
-            .map_err(|_| "GPU read-back was dropped".to_string())?
-            .map_err(|e| format!("GPU read-back failed: {e}"))?;
-        let data = slice
-            .get_mapped_range()
-            .map_err(|e| format!("GPU read-back failed: {e}"))?
-            .to_vec();
-        buffer.unmap();
-        Ok(data)
+        facemorph::gpu::read_mapped(&self.device, buffer).map_err(|e| e.to_string())
     }
 
     /// The last rendered view as an image (for "save view as PNG" and tests).
