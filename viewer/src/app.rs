@@ -68,8 +68,6 @@ pub struct Viewer {
     pub show_status: bool,
     /// The sphere the camera frames; refitted on open, layout change and Home.
     pub frame: Option<Frame>,
-    /// Landmark visibility from the last render (markers that passed the depth test).
-    pub landmark_visible: Vec<bool>,
     /// Landmark labels drawn in the last frame.
     pub labels_drawn: Vec<String>,
     /// Number of mesh uploads to the GPU so far.
@@ -109,7 +107,6 @@ impl Default for Viewer {
             auto_orbit: None,
             show_status: true,
             frame: None,
-            landmark_visible: Vec::new(),
             labels_drawn: Vec::new(),
             uploads: 0,
             gpu: None,
@@ -385,7 +382,6 @@ impl Viewer {
         }
         let t = Instant::now();
         self.texture = Some(gpu.render(size, &self.camera, &frame, marker_px)?);
-        self.landmark_visible = gpu.visible.clone();
         self.last_render_ms = t.elapsed().as_secs_f64() * 1e3;
         self.view_key = Some(key);
         self.renders += 1;
@@ -410,6 +406,11 @@ impl Viewer {
     }
 
     /// Camera back to the front view of the whole scene.
+    /// Landmark visibility from the last render (markers that passed the depth test).
+    pub fn landmark_visible(&self) -> &[bool] {
+        self.gpu.as_ref().map_or(&[], |g| &g.visible)
+    }
+
     pub fn wait_gpu(&self) {
         if let Some(g) = &self.gpu {
             g.wait();
@@ -875,7 +876,7 @@ impl Viewer {
             if let Some((_, lms)) = &m.landmarks {
                 let aspect = rect.width() as f64 / rect.height() as f64;
                 let painter = ui.painter_at(rect);
-                for (l, visible) in lms.iter().zip(&self.landmark_visible) {
+                for (l, visible) in lms.iter().zip(self.landmark_visible()) {
                     let rel = [0, 1, 2].map(|k| l.point[k] - frame.centre[k]);
                     let (true, Some(p)) = (*visible, cam.project(&frame, aspect, rel, [0.0; 3]))
                     else {

@@ -289,11 +289,11 @@ fn landmark_labels_follow_the_depth_test() {
     facemorph::landmarks::write(&mesh.with_extension("json"), &lms).unwrap();
     let mut h = harness(Viewer::new(Some(&mesh)));
     h.run();
-    assert_eq!(h.state().landmark_visible, [true, false]);
+    assert_eq!(h.state().landmark_visible(), [true, false]);
     assert_eq!(h.state().labels_drawn, ["apex"]);
     h.state_mut().camera.orbit(180.0, 0.0);
     h.run();
-    assert_eq!(h.state().landmark_visible, [true, true]);
+    assert_eq!(h.state().landmark_visible(), [true, true]);
     assert_eq!(h.state().labels_drawn, ["apex", "inside"]);
 }
 
