@@ -4,6 +4,7 @@
 //! `mesh`/`landmarks` → `kernel` → `gp` → `model` → `render`, plus `gpu` (device and GPU stages).
 
 pub mod cli;
+pub mod closest_point;
 pub mod error;
 pub mod fit;
 pub mod gp;
@@ -15,5 +16,6 @@ pub mod model;
 pub mod reference;
 pub mod register;
 pub mod render;
+pub mod statismo;
 
 pub use error::{Error, Result};

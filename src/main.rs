@@ -2,7 +2,7 @@
 
 use clap::{Parser, Subcommand};
 use facemorph::cli;
-use facemorph::gpu::kernel_matrix::Backend;
+use facemorph::gpu::Backend;
 use std::path::PathBuf;
 use std::process::ExitCode;
 

@@ -122,7 +122,7 @@ fn prior_sample_posterior_info() {
         &p("post.h5"),
     ]);
     assert!(out.contains("3 landmarks"), "{out}");
-    let m = facemorph::model::statismo::read(Path::new(&p("post.h5"))).unwrap();
+    let m = facemorph::statismo::read(Path::new(&p("post.h5"))).unwrap();
     for (l, t) in lms.iter().zip(&targets) {
         let v = mesh.positions.iter().position(|q| *q == l.point).unwrap();
         for a in 0..3 {

@@ -5,9 +5,9 @@
 
 mod common;
 
-use facemorph::gpu::closest_point::{closest_all_auto, ClosestPointGpu, GpuOptions};
+use facemorph::closest_point::gpu::{closest_all_auto, ClosestPointGpu, GpuOptions};
 use facemorph::mesh::TriangleMesh;
-use facemorph::register::closest_point::{Closest, Target};
+use facemorph::closest_point::{Closest, Target};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};

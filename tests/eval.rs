@@ -206,7 +206,7 @@ fn landmarks_reference_from_a_statismo_prior() {
     let n = reference.positions.len();
     let mut basis = vec![0.0f32; 3 * n];
     basis[0] = 1.0;
-    let m = facemorph::model::statismo::StatismoModel {
+    let m = facemorph::statismo::StatismoModel {
         mean: reference
             .positions
             .iter()
@@ -224,7 +224,7 @@ fn landmarks_reference_from_a_statismo_prior() {
         cells: reference.triangles.clone(),
         info: Default::default(),
     };
-    facemorph::model::statismo::write(&d.join("prior.h5"), &m).unwrap();
+    facemorph::statismo::write(&d.join("prior.h5"), &m).unwrap();
     let e = eval::landmarks(&LandmarkArgs {
         registrations: d.join("out"),
         targets: d.join("targets"),

@@ -4,7 +4,7 @@ mod common;
 
 use facemorph::gp::posterior::{isotropic, Observation};
 use facemorph::gp::{LowRankGp, Stop};
-use facemorph::gpu::kernel_matrix::Backend;
+use facemorph::gpu::Backend;
 use facemorph::kernel::{region::Region, Kernel, Point};
 use faer::linalg::solvers::DenseSolveCore;
 use faer::{Mat, Side};

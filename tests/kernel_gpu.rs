@@ -4,7 +4,8 @@
 
 mod common;
 
-use facemorph::gpu::kernel_matrix::{Backend, KernelMatrix};
+use facemorph::gpu::Backend;
+use facemorph::kernel::matrix::KernelMatrix;
 use facemorph::kernel::{region::Region, vertex_points, Kernel, SampleFields};
 
 /// Points rounded to f32 so both sides start from identical inputs.

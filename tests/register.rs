@@ -3,7 +3,7 @@
 mod common;
 
 use facemorph::gp::{LowRankGp, Stop};
-use facemorph::gpu::kernel_matrix::Backend;
+use facemorph::gpu::Backend;
 use facemorph::kernel::Kernel;
 use facemorph::landmarks::Landmark;
 use facemorph::register::{register, Input, Options};
@@ -124,7 +124,7 @@ fn drops_holes_and_outlier_spikes() {
     )
     .unwrap();
     // Distance of each registered vertex to the true (complete, spike-free) surface.
-    let truth_surface = facemorph::register::closest_point::Target::new(&truth).unwrap();
+    let truth_surface = facemorph::closest_point::Target::new(&truth).unwrap();
     let err: Vec<f64> = truth_surface
         .closest_all(&r.mesh.positions)
         .iter()

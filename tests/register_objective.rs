@@ -4,9 +4,9 @@ mod common;
 
 use facemorph::gp::posterior::{isotropic, Observation};
 use facemorph::gp::{LowRankGp, Stop};
-use facemorph::gpu::kernel_matrix::Backend;
+use facemorph::gpu::Backend;
 use facemorph::kernel::Kernel;
-use facemorph::register::closest_point::Target;
+use facemorph::closest_point::Target;
 use facemorph::register::huber::K;
 use facemorph::register::objective::{evaluate, ModelPoints, Surface};
 

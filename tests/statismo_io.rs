@@ -1,7 +1,7 @@
 //! statismo HDF5 files: exact round trips, the layout as h5py and h5dump see it (the reference is
 //! `shared/reference/statismo-layout.md`), other writers' types, and broken files.
 
-use facemorph::model::statismo::{self, ModelInfo, StatismoModel};
+use facemorph::statismo::{self, ModelInfo, StatismoModel};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

@@ -3,7 +3,7 @@
 
 use super::prior::{self, Method, Options};
 use crate::error::{Error, Result};
-use crate::gpu::kernel_matrix::Backend;
+use crate::gpu::Backend;
 use crate::mesh::{decimate, TriangleMesh};
 use std::path::PathBuf;
 use std::time::Instant;

@@ -190,7 +190,7 @@ pub fn read_reference(path: &Path) -> Result<TriangleMesh> {
     if ext == "ply" || ext == "obj" {
         return TriangleMesh::read(path);
     }
-    let m = crate::model::statismo::read(path)?;
+    let m = crate::statismo::read(path)?;
     TriangleMesh::new(m.points.iter().map(|p| p.map(f64::from)).collect(), m.cells)
         .map_err(|e| e.in_file(path))
 }

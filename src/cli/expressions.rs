@@ -8,7 +8,7 @@ use super::relabel::parse_ids;
 use crate::error::{Error, Result};
 use crate::landmarks::{self, Landmark};
 use crate::mesh::TriangleMesh;
-use crate::register::closest_point::Target;
+use crate::closest_point::Target;
 use crate::register::transfer::transfer;
 use crate::register::{register, Input, Options};
 use std::path::{Path, PathBuf};

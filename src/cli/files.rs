@@ -3,7 +3,7 @@
 use crate::error::{Error, Result};
 use crate::gp::LowRankGp;
 use crate::mesh::TriangleMesh;
-use crate::model::statismo::{self, ModelInfo, StatismoModel};
+use crate::statismo::{self, ModelInfo, StatismoModel};
 use std::path::{Path, PathBuf};
 
 /// Write through a temporary file beside `path` and rename it into place, so a killed run never

@@ -44,7 +44,7 @@ pub fn run(path: &Path) -> Result<()> {
                 );
             }
         }
-        _ => println!("{}", crate::model::statismo::describe(path)?),
+        _ => println!("{}", crate::statismo::describe(path)?),
     }
     Ok(())
 }

@@ -3,12 +3,12 @@
 use super::files;
 use crate::error::{Error, Result};
 use crate::gp::{pivoted_cholesky::Progress, BuildReport, LowRankGp, Stop};
-use crate::gpu::kernel_matrix::Backend;
+use crate::gpu::Backend;
 use crate::kernel::config::PriorConfig;
 use crate::kernel::{Kernel, SampleFields};
 use crate::landmarks;
 use crate::mesh::TriangleMesh;
-use crate::model::statismo::ModelInfo;
+use crate::statismo::ModelInfo;
 use indicatif::{ProgressBar, ProgressStyle};
 use rand::SeedableRng;
 use std::path::{Path, PathBuf};

@@ -9,7 +9,8 @@ pub mod posterior;
 pub mod sum;
 
 use crate::error::{Error, Result};
-use crate::gpu::kernel_matrix::{Backend, KernelMatrix};
+use crate::gpu::Backend;
+use crate::kernel::matrix::KernelMatrix;
 use crate::kernel::{vertex_points, Kernel};
 use crate::mesh::TriangleMesh;
 use rand::Rng;

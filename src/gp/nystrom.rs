@@ -3,7 +3,7 @@
 
 use super::factor::{Column, Factor};
 use crate::error::Result;
-use crate::gpu::kernel_matrix::KernelMatrix;
+use crate::kernel::matrix::KernelMatrix;
 use faer::{Mat, Side};
 use rand::seq::index::sample;
 use rand::Rng;

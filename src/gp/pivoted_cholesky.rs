@@ -4,7 +4,7 @@
 
 use super::factor::{Column, Factor};
 use crate::error::Result;
-use crate::gpu::kernel_matrix::KernelMatrix;
+use crate::kernel::matrix::KernelMatrix;
 use rayon::prelude::*;
 use std::collections::HashMap;
 

@@ -2,9 +2,16 @@
 //! dispatch and its CPU twin side by side; when no Vulkan device exists the twin runs and a warning
 //! says so once.
 
-pub mod closest_point;
-pub mod kernel_matrix;
 pub mod probe;
+
+/// Where a stage runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Backend {
+    /// The GPU if there is one, else the CPU twin.
+    Auto,
+    Cpu,
+    Gpu,
+}
 
 use crate::error::{Error, Result};
 use std::collections::HashMap;

@@ -4,11 +4,12 @@
 //!
 //! Evaluation is split in two so the CPU and GPU share one definition: `features` maps a point to a
 //! short vector (positions, B-spline basis windows, region weights, a vertex index), and `eval`
-//! combines the features of x and y. The GPU stage (`gpu::kernel_matrix`) receives the features and
+//! combines the features of x and y. The GPU stage (`kernel::matrix`) receives the features and
 //! runs WGSL generated from the same tree (`wgsl.rs`); `eval` here is its CPU twin.
 
 pub mod bspline;
 pub mod config;
+pub mod matrix;
 pub mod region;
 pub mod wgsl;
 

@@ -1,3 +1,3 @@
 //! Statistical models of shape and colour, and the files they live in.
 
-pub mod statismo;
+

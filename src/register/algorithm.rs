@@ -2,7 +2,7 @@
 //! schedule of L-BFGS levels with decreasing regularisation, outlier and hole rejection, and
 //! line-landmark posteriors recomputed before every level.
 
-use super::closest_point::Target;
+use crate::closest_point::Target;
 use super::lbfgs;
 use super::lines::{closest_on_polyline, Lines};
 use super::objective::{evaluate, ModelPoints, Surface};
@@ -10,7 +10,7 @@ use super::schedule::{default_levels, ibug_landmark_noise, Level};
 use crate::error::{Error, Result};
 use crate::gp::posterior::{isotropic, CoefficientPosterior, Observation};
 use crate::gp::LowRankGp;
-use crate::gpu::closest_point::ClosestPointGpu;
+use crate::closest_point::gpu::ClosestPointGpu;
 use crate::landmarks::Landmark;
 use crate::mesh::{point_triangle_closest, TriangleMesh};
 use crate::reference::{apply, similarity, Similarity};

@@ -3,7 +3,6 @@
 //! decreasing regularisation with outlier and hole rejection.
 
 pub mod algorithm;
-pub mod closest_point;
 pub mod huber;
 pub mod lbfgs;
 pub mod lines;

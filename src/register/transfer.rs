@@ -2,7 +2,7 @@
 //! the registered neutral, say) moves the registered reference vertices by the displacement of the
 //! surface point each one landed on, brought back into the reference frame.
 
-use super::closest_point::Target;
+use crate::closest_point::Target;
 use super::Registration;
 use crate::error::{Error, Result};
 use crate::mesh::TriangleMesh;

@@ -11,7 +11,7 @@ use facemorph::fit::result::{self as fit, FitFolder};
 use facemorph::gp::LowRankGp;
 use facemorph::landmarks::{self, Landmark};
 use facemorph::mesh::TriangleMesh;
-use facemorph::model::statismo::{self, ModelInfo, StatismoModel};
+use facemorph::statismo::{self, ModelInfo, StatismoModel};
 use std::path::{Path, PathBuf};
 
 /// Coefficient sliders shown per part.

@@ -130,11 +130,11 @@ fn opens_a_bfm_2017_layout_with_expression_and_colour() {
         .any(|(a, b)| (0..3).any(|k| (a[k] - b[k]).abs() > 0.01)));
     // A /color part that does not match /shape is refused with a message naming it.
     let bad = f.path("bad-bfm.h5");
-    let file = facemorph::model::statismo::create_file(&bad).unwrap();
+    let file = facemorph::statismo::create_file(&bad).unwrap();
     let shape = facemorph::cli::files::into_statismo(common::small_gp(24, 4), Default::default());
     let small = facemorph::cli::files::into_statismo(common::small_gp(10, 4), Default::default());
-    facemorph::model::statismo::write_in_group(&file, "shape", &shape).unwrap();
-    facemorph::model::statismo::write_in_group(&file, "color", &small).unwrap();
+    facemorph::statismo::write_in_group(&file, "shape", &shape).unwrap();
+    facemorph::statismo::write_in_group(&file, "color", &small).unwrap();
     drop(file);
     assert!(doc::open(&bad).unwrap_err().contains("/color"));
 }

@@ -6,8 +6,8 @@ use facemorph::fit::result::{self as fit, FitLandmark, FitResult, Trace};
 use facemorph::gp::LowRankGp;
 use facemorph::landmarks::{self, Landmark};
 use facemorph::mesh::TriangleMesh;
-use facemorph::model::statismo;
-use facemorph::model::statismo::ModelInfo;
+use facemorph::statismo;
+use facemorph::statismo::ModelInfo;
 use std::path::{Path, PathBuf};
 
 /// A dome-shaped face stand-in: an n×n grid over [-50, 50]² with z = 40 - r²/100.

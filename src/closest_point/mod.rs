@@ -3,9 +3,11 @@
 //! registration needs to reject holes: whether the closest point is on the target's boundary and
 //! how far it is from it.
 //!
-//! This host traversal is the CPU twin of `shaders/closest_point.wgsl` (`gpu::closest_point`): both
+//! This host traversal is the CPU twin of `shaders/closest_point.wgsl` (`closest_point::gpu`): both
 //! walk the same `FlatBvh` nodes in the same order, the shader in f32 with a visit cap, this one in
 //! f64 without.
+
+pub mod gpu;
 
 use crate::error::{Error, Result};
 use crate::mesh::{point_triangle_closest, TriangleMesh};

@@ -1,14 +1,14 @@
 //! Closest points of many queries on a target mesh, on the GPU (`shaders/closest_point.wgsl`). The
-//! CPU twin is `register::closest_point::Target::closest`, which walks the same flattened BVH.
+//! CPU twin is `closest_point::Target::closest`, which walks the same flattened BVH.
 //!
 //! The shader works in f32 relative to the mesh's box centre and bounds each invocation's loop
 //! (a visit cap and a fixed stack); queries it could not finish come back flagged, and
 //! `closest_all_auto` redoes them on the host. It also refines every GPU answer exactly (f64) on
 //! the triangle the shader chose, so both paths return the same `Closest` up to near-ties.
 
-use super::{Binding, Context};
+use crate::gpu::{self, Binding, Context};
 use crate::error::{Error, Result};
-use crate::register::closest_point::{Closest, Target};
+use super::{Closest, Target};
 use rayon::prelude::*;
 
 const TEMPLATE: &str = include_str!("../../shaders/closest_point.wgsl");
@@ -109,14 +109,14 @@ impl ClosestPointGpu {
 
     /// `new` if a GPU context exists (None otherwise, or on FACEMORPH_BACKEND=cpu).
     pub fn auto(target: &Target) -> Result<Option<Self>> {
-        match super::context() {
+        match gpu::context() {
             Some(_) => Self::new(target).map(Some),
             None => Ok(None),
         }
     }
 
     pub fn with_options(target: &Target, options: GpuOptions) -> Result<Self> {
-        let ctx = super::context().ok_or_else(|| {
+        let ctx = gpu::context().ok_or_else(|| {
             Error::msg("no usable GPU device (FACEMORPH_BACKEND=cpu, or no Vulkan driver)")
         })?;
         let flat = target.flat();
@@ -205,7 +205,7 @@ impl ClosestPointGpu {
             .min(per_binding)
             .max(1);
         let mut result = Vec::with_capacity(queries.len());
-        for (q0, nq) in super::chunks(queries.len(), tile) {
+        for (q0, nq) in gpu::chunks(queries.len(), tile) {
             let q: Vec<[f32; 4]> = queries[q0..q0 + nq]
                 .iter()
                 .map(|p| {

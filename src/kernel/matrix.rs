@@ -1,20 +1,12 @@
 //! Kernel matrix blocks K[rows, cols] (3×3 per point pair), on the GPU from WGSL generated for the
 //! kernel tree, or on the CPU by its twin `block_cpu`. Both read the same per-point features.
 
-use super::{Binding, Context};
+use crate::gpu::{self, Backend, Binding, Context};
 use crate::error::{Error, Result};
 use crate::kernel::{self, wgsl, Kernel, Point, M3};
 use rayon::prelude::*;
 
 const TEMPLATE: &str = include_str!("../../shaders/kernel_matrix.wgsl");
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Backend {
-    /// The GPU if there is one, else the CPU twin.
-    Auto,
-    Cpu,
-    Gpu,
-}
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
@@ -86,8 +78,8 @@ impl KernelMatrix {
         let feats = kernel::feature_matrix(kernel, points);
         let ctx = match backend {
             Backend::Cpu => None,
-            Backend::Auto => super::context(),
-            Backend::Gpu => Some(super::context().ok_or_else(|| {
+            Backend::Auto => gpu::context(),
+            Backend::Gpu => Some(gpu::context().ok_or_else(|| {
                 Error::msg("no usable GPU device (FACEMORPH_BACKEND=cpu, or no Vulkan driver)")
             })?),
         };
@@ -99,7 +91,7 @@ impl KernelMatrix {
                     .min(ctx.max_binding());
                 let per_tile = ((limit / (4 * feat_len.max(1) as u64)) as usize).max(1);
                 let mut tiles = Vec::new();
-                for (p0, np) in super::chunks(points.len(), per_tile) {
+                for (p0, np) in gpu::chunks(points.len(), per_tile) {
                     let f32s: Vec<f32> = feats[p0 * feat_len..(p0 + np) * feat_len]
                         .iter()
                         .map(|&v| v as f32)
@@ -202,7 +194,7 @@ impl KernelMatrix {
             if lo >= hi {
                 continue;
             }
-            for (r0, nr) in super::chunks(hi - lo, max_rows) {
+            for (r0, nr) in gpu::chunks(hi - lo, max_rows) {
                 let first = lo + r0; // absolute index of the dispatch's first row
                 let params = d.ctx.uniform(&Params {
                     n_rows: nr as u32,
