@@ -3,8 +3,8 @@
 // below this template; `kernel_root` is replaced by the root node's name.
 // Row features come from one tile of the point set (each tile under the 128 MiB binding limit),
 // column features from a small per-dispatch buffer. Each invocation computes one 3×3 entry; its
-// only loops are the fixed 4×4 B-spline window and the sample-covariance field count, so the
-// per-invocation loop count is bounded by construction.
+// only loop is the fixed 4×4 B-spline window, so the per-invocation loop count is bounded by
+// construction.
 
 struct Params {
     n_rows: u32,
@@ -17,8 +17,7 @@ struct Params {
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> feats: array<f32>;
 @group(0) @binding(2) var<storage, read> col_feats: array<f32>;
-@group(0) @binding(3) var<storage, read> fields: array<f32>;
-@group(0) @binding(4) var<storage, read_write> out: array<f32>;
+@group(0) @binding(3) var<storage, read_write> out: array<f32>;
 
 fn fx(i: u32) -> f32 {
     return feats[i];

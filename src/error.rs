@@ -1,31 +1,131 @@
-//! One error type for the whole crate: a message that names the file and the problem, so the CLI
-//! can print it on one line and exit non-zero instead of panicking.
+//! One error type for the library: what kind of failure it was, which file it concerns, and a
+//! message that names the problem, so a caller can match on the kind and the CLI can print the
+//! whole thing on one line and exit non-zero instead of panicking.
 
 use std::fmt;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-#[derive(Debug, Clone, PartialEq)]
-pub struct Error(pub String);
+/// What went wrong, for callers that react differently (retry on `Io`, fix a config on `Config`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ErrorKind {
+    /// The file system refused: a missing file, no permission, a full disk.
+    Io,
+    /// A file's contents are malformed or inconsistent (parse errors, wrong shapes, NaN values).
+    Format,
+    /// A configuration is invalid: a prior TOML, a kernel, an option value.
+    Config,
+    /// Well-formed inputs this computation cannot use (too few landmarks, a degenerate system).
+    Input,
+    /// The GPU device, or a shader on it, failed.
+    Gpu,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Error {
+    kind: ErrorKind,
+    path: Option<PathBuf>,
+    message: String,
+}
 
 pub type Result<T> = std::result::Result<T, Error>;
 
+/// Something that can be the problem of an [`Error::file`]: a message, or an error whose type says
+/// which kind of failure it is.
+pub trait Problem: fmt::Display {
+    fn kind(&self) -> ErrorKind {
+        ErrorKind::Format
+    }
+}
+
+impl Problem for String {}
+impl Problem for &str {}
+impl Problem for &String {}
+impl Problem for std::io::Error {
+    fn kind(&self) -> ErrorKind {
+        ErrorKind::Io
+    }
+}
+impl Problem for toml::de::Error {
+    fn kind(&self) -> ErrorKind {
+        ErrorKind::Config
+    }
+}
+impl Problem for serde_json::Error {}
+impl Problem for image::ImageError {
+    fn kind(&self) -> ErrorKind {
+        match self {
+            image::ImageError::IoError(_) => ErrorKind::Io,
+            _ => ErrorKind::Format,
+        }
+    }
+}
+impl Problem for hdf5::Error {}
+impl Problem for Error {
+    fn kind(&self) -> ErrorKind {
+        self.kind
+    }
+}
+
 impl Error {
+    /// A problem with the inputs of a computation, not tied to one file.
     pub fn msg(m: impl Into<String>) -> Self {
-        Error(m.into())
+        Error::new(ErrorKind::Input, m)
     }
-    /// `path: problem`, the form every reader uses.
-    pub fn file(path: &Path, problem: impl fmt::Display) -> Self {
-        Error(format!("{}: {}", path.display(), problem))
+    pub fn new(kind: ErrorKind, m: impl Into<String>) -> Self {
+        Error {
+            kind,
+            path: None,
+            message: m.into(),
+        }
     }
-    /// Prefix an existing error with the file it came from.
+    /// An invalid configuration or option.
+    pub fn config(m: impl Into<String>) -> Self {
+        Error::new(ErrorKind::Config, m)
+    }
+    /// The GPU failed.
+    pub fn gpu(m: impl Into<String>) -> Self {
+        Error::new(ErrorKind::Gpu, m)
+    }
+    /// `path: problem`, the form every reader uses; the kind follows the problem's type (an
+    /// `io::Error` is `Io`, a message `Format`).
+    pub fn file<P: Problem>(path: &Path, problem: P) -> Self {
+        Error {
+            kind: problem.kind(),
+            path: Some(path.to_path_buf()),
+            message: problem.to_string(),
+        }
+    }
+    /// The same error, said of `path` (an error that already names a file keeps that name in
+    /// its message).
     pub fn in_file(self, path: &Path) -> Self {
-        Error(format!("{}: {}", path.display(), self.0))
+        Error {
+            kind: self.kind,
+            message: match &self.path {
+                Some(p) => format!("{}: {}", p.display(), self.message),
+                None => self.message,
+            },
+            path: Some(path.to_path_buf()),
+        }
+    }
+    pub fn kind(&self) -> ErrorKind {
+        self.kind
+    }
+    /// The file the error concerns, if any.
+    pub fn path(&self) -> Option<&Path> {
+        self.path.as_deref()
+    }
+    /// The problem, without the file name.
+    pub fn message(&self) -> &str {
+        &self.message
     }
 }
 
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.0)
+        match &self.path {
+            Some(p) => write!(f, "{}: {}", p.display(), self.message),
+            None => f.write_str(&self.message),
+        }
     }
 }
 
@@ -33,12 +133,36 @@ impl std::error::Error for Error {}
 
 impl From<std::io::Error> for Error {
     fn from(e: std::io::Error) -> Self {
-        Error(e.to_string())
+        Error::new(ErrorKind::Io, e.to_string())
     }
 }
 
-/// `bail!(...)` returns an `Error` built like `format!`.
+/// `bail!(...)` returns an `Input` error built like `format!`.
 #[macro_export]
 macro_rules! bail {
-    ($($t:tt)*) => { return Err($crate::error::Error(format!($($t)*))) };
+    ($($t:tt)*) => { return Err($crate::error::Error::msg(format!($($t)*))) };
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kinds_follow_the_problem_and_messages_stay_one_line() {
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "gone");
+        let e = Error::file(Path::new("a.ply"), io);
+        assert_eq!(e.kind(), ErrorKind::Io);
+        assert_eq!(e.to_string(), "a.ply: gone");
+        let e = Error::file(Path::new("a.ply"), "line 3: bad vertex");
+        assert_eq!(e.kind(), ErrorKind::Format);
+        assert_eq!(e.path(), Some(Path::new("a.ply")));
+        let e = e.in_file(Path::new("list.txt"));
+        assert_eq!(e.to_string(), "list.txt: a.ply: line 3: bad vertex");
+        assert_eq!(e.kind(), ErrorKind::Format);
+        let e = Error::config("sigma must be positive").in_file(Path::new("p.toml"));
+        assert_eq!(
+            (e.kind(), e.to_string().as_str()),
+            (ErrorKind::Config, "p.toml: sigma must be positive")
+        );
+    }
 }

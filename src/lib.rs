@@ -1,11 +1,34 @@
 //! facemorph: Gaussian-process morphable face models on WebGPU.
 //!
-//! Stages, each depending only on those before it:
-//! `mesh`/`landmarks` → `kernel` → `gp` → `model` → `render`, plus `gpu` (device and GPU stages).
+//! The library is the whole pipeline; the `facemorph` binary (`src/main.rs`, `src/cli/`) only
+//! parses arguments and prints, and the viewer is a separate crate on top.
+//!
+//! # Layers
+//! A module may use only modules on lower layers, never one on its own layer or above, so stages
+//! never import each other in a loop. `tests/layering.rs` reads this list and checks every
+//! `crate::` path in `src/` against it.
+//!
+//! ```text
+//! layer 1: error vec3 stats output similarity
+//! layer 2: gpu
+//! layer 3: mesh
+//! layer 4: landmarks statismo
+//! layer 5: kernel closest_point render
+//! layer 6: gp
+//! layer 7: register
+//! layer 8: model eval datasets
+//! layer 9: fit
+//! layer 10: bench
+//! ```
+//!
+//! `gpu` is the device only; each GPU stage lives in its stage's module beside its CPU twin
+//! (`kernel::matrix`, `closest_point::gpu`), with the WGSL in `shaders/`.
 
-pub mod cli;
+pub mod bench;
 pub mod closest_point;
+pub mod datasets;
 pub mod error;
+pub mod eval;
 pub mod fit;
 pub mod gp;
 pub mod gpu;
@@ -13,9 +36,12 @@ pub mod kernel;
 pub mod landmarks;
 pub mod mesh;
 pub mod model;
-pub mod reference;
+pub mod output;
 pub mod register;
 pub mod render;
+pub mod similarity;
 pub mod statismo;
+pub mod stats;
+pub mod vec3;
 
 pub use error::{Error, Result};

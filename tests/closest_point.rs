@@ -6,8 +6,8 @@
 mod common;
 
 use facemorph::closest_point::gpu::{closest_all_auto, ClosestPointGpu, GpuOptions};
-use facemorph::mesh::TriangleMesh;
 use facemorph::closest_point::{Closest, Target};
+use facemorph::mesh::TriangleMesh;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};

@@ -4,8 +4,10 @@
 
 mod common;
 
-use facemorph::cli::eval::{self, LandmarkArgs};
-use facemorph::cli::ict::{self, GenOptions};
+use facemorph::datasets::ict::{self, GenOptions};
+use facemorph::eval::correspondence::correspondence;
+use facemorph::eval::landmarks::{self as eval_landmarks, LandmarkArgs, LandmarkEval};
+use facemorph::eval::regions::{self, Stats};
 use facemorph::landmarks::{self, Landmark};
 use facemorph::mesh::TriangleMesh;
 use std::fmt::Write as _;
@@ -94,7 +96,7 @@ fn fixture(d: &Path) -> (TriangleMesh, Vec<Landmark>) {
     (reference, ref_lms)
 }
 
-fn region<'a>(e: &'a eval::LandmarkEval, name: &str) -> &'a eval::Stats {
+fn region<'a>(e: &'a LandmarkEval, name: &str) -> &'a Stats {
     &e.regions
         .iter()
         .find(|r| r.region == name)
@@ -122,7 +124,7 @@ fn regions_follow_ibug_ids() {
         ("68", "other"),
         ("nose_tip", "other"),
     ] {
-        assert_eq!(eval::region(id), r, "id {id}");
+        assert_eq!(regions::region(id), r, "id {id}");
     }
 }
 
@@ -131,7 +133,7 @@ fn landmarks_known_shift() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     fixture(d);
-    let e = eval::landmarks(&LandmarkArgs {
+    let e = eval_landmarks::landmarks(&LandmarkArgs {
         registrations: d.join("out"),
         targets: d.join("targets"),
         reference_landmarks: d.join("ref.json"),
@@ -225,7 +227,7 @@ fn landmarks_reference_from_a_statismo_prior() {
         info: Default::default(),
     };
     facemorph::statismo::write(&d.join("prior.h5"), &m).unwrap();
-    let e = eval::landmarks(&LandmarkArgs {
+    let e = eval_landmarks::landmarks(&LandmarkArgs {
         registrations: d.join("out"),
         targets: d.join("targets"),
         reference_landmarks: d.join("ref.json"),
@@ -255,7 +257,7 @@ fn correspondence_known_errors() {
     t.write(&truth.join("good.ply")).unwrap();
     // "failed" has a truth mesh but no usable registration; "corrupt" neither.
     t.write(&truth.join("failed.ply")).unwrap();
-    let e = eval::correspondence(&d.join("out"), &truth).unwrap();
+    let e = correspondence(&d.join("out"), &truth).unwrap();
     assert_eq!(e.targets.len(), 1);
     let s = &e.targets[0].stats;
     assert_eq!(s.n, reference.positions.len());
@@ -462,7 +464,7 @@ fn ict_readme_landmarks() {
     let e = ict::load(dir.path(), FACE_ROWS * N)
         .err()
         .expect("no landmark list is an error");
-    assert!(e.0.contains("README.md"), "{e}");
+    assert!(e.to_string().contains("README.md"), "{e}");
 }
 
 #[test]
@@ -577,7 +579,7 @@ fn ict_targets_are_deterministic_and_consistent() {
         out.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let found = facemorph::cli::register::discover(&out).unwrap();
+    let found = facemorph::register::batch::discover(&out).unwrap();
     assert_eq!(
         found.iter().map(|t| t.name.as_str()).collect::<Vec<_>>(),
         ["ict-000", "ict-001", "ict-002"]

@@ -29,7 +29,7 @@ fn build(
 }
 
 fn scalar_matrix(k: &Kernel, pts: &[[f64; 3]], comp: usize) -> Mat<f64> {
-    let p: Vec<Point> = pts.iter().map(|&p| Point { p, vertex: None }).collect();
+    let p: Vec<Point> = pts.iter().map(|&p| Point { p }).collect();
     Mat::from_fn(pts.len(), pts.len(), |i, j| k.k(p[i], p[j])[comp][comp])
 }
 
@@ -385,8 +385,7 @@ fn coefficient_posterior_equals_the_rotated_posterior() {
 }
 
 #[test]
-fn adding_a_low_rank_part_equals_the_gp_of_the_summed_kernel() {
-    use facemorph::kernel::SampleFields;
+fn adding_a_low_rank_part_equals_the_dense_sum() {
     let mesh = common::symmetric_grid(8, 50.0);
     let n = mesh.positions.len();
     let k = Kernel::gaussian(30.0, 4.0);
@@ -404,32 +403,52 @@ fn adding_a_low_rank_part_equals_the_gp_of_the_summed_kernel() {
                 .collect()
         })
         .collect();
-    let ssm = SampleFields::from_fields(&fields).unwrap();
-    let cols: Vec<Vec<f64>> = (0..4)
-        .map(|i| {
-            ssm.data[i * 3 * n..(i + 1) * 3 * n]
-                .iter()
-                .map(|&v| v as f64)
+    // The expression part as the prior builds it: centred fields scaled by 1/√(n−1).
+    let nf = fields.len() as f64;
+    let mean: Vec<f64> = (0..3 * n)
+        .map(|i| fields.iter().map(|f| f[i]).sum::<f64>() / nf)
+        .collect();
+    let cols: Vec<Vec<f64>> = fields
+        .iter()
+        .map(|f| {
+            f.iter()
+                .zip(&mean)
+                .map(|(v, m)| (v - m) / (nf - 1.0).sqrt())
                 .collect()
         })
         .collect();
     let (gp, _) = build(&k, &mesh, 3 * n);
     let joint = gp.plus_low_rank(&cols, 3 * n).unwrap();
-    let summed = k + Kernel::SampleCovariance(std::sync::Arc::new(ssm));
-    let (direct, _) = build(&summed, &mesh, 3 * n);
+    // Dense reference: K + Σᵢ dᵢdᵢᵀ over all 3N coordinates.
+    let pts: Vec<Point> = mesh.positions.iter().map(|&p| Point { p }).collect();
+    let dense = Mat::from_fn(3 * n, 3 * n, |i, j| {
+        let kij = k.k(pts[i / 3], pts[j / 3])[i % 3][j % 3];
+        kij + cols.iter().map(|c| c[i] * c[j]).sum::<f64>()
+    });
+    let mut want: Vec<f64> = dense
+        .self_adjoint_eigenvalues(Side::Lower)
+        .unwrap()
+        .into_iter()
+        .collect();
+    want.sort_by(|a, b| b.total_cmp(a));
     for i in 0..20 {
-        let rel = (joint.variance[i] - direct.variance[i]).abs() / direct.variance[i];
+        let rel = (joint.variance[i] - want[i]).abs() / want[i];
         assert!(
             rel < 1e-4,
             "eigenvalue {i}: {} vs {}",
             joint.variance[i],
-            direct.variance[i]
+            want[i]
         );
     }
-    let (a, b) = (joint.marginal_variance(), direct.marginal_variance());
+    let a = joint.marginal_variance();
     for v in 0..n {
         for c in 0..3 {
-            assert!((a[v][c] - b[v][c]).abs() < 1e-3 * b[v][c].max(1e-3));
+            let b = dense[(3 * v + c, 3 * v + c)];
+            assert!(
+                (a[v][c] - b).abs() < 1e-3 * b.max(1e-3),
+                "vertex {v}: {} vs {b}",
+                a[v][c]
+            );
         }
     }
 }

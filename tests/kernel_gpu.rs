@@ -6,7 +6,7 @@ mod common;
 
 use facemorph::gpu::Backend;
 use facemorph::kernel::matrix::KernelMatrix;
-use facemorph::kernel::{region::Region, vertex_points, Kernel, SampleFields};
+use facemorph::kernel::{region::Region, vertex_points, Kernel};
 
 /// Points rounded to f32 so both sides start from identical inputs.
 fn points(n: usize) -> Vec<[f64; 3]> {
@@ -99,30 +99,6 @@ fn symmetric_axis_and_oblique_plane() {
 }
 
 #[test]
-fn sample_covariance() {
-    if common::gpu_available() {
-        let pts = points(300);
-        let fields: Vec<Vec<f64>> = (0..5)
-            .map(|f| {
-                pts.iter()
-                    .flat_map(|p| {
-                        [
-                            (p[0] * 0.03 + f as f64).sin(),
-                            p[1] * 0.01 * f as f64,
-                            (p[2] * 0.05).cos() - f as f64,
-                        ]
-                    })
-                    .collect()
-            })
-            .collect();
-        let k = Kernel::SampleCovariance(std::sync::Arc::new(
-            SampleFields::from_fields(&fields).unwrap(),
-        ));
-        compare(&k, "sample covariance");
-    }
-}
-
-#[test]
 fn sums_products_and_scaling() {
     if common::gpu_available() {
         let k =
@@ -177,7 +153,7 @@ fn driver_does_not_truncate_loops() {
         let n = 300_000;
         assert_eq!(
             facemorph::gpu::probe::loop_count(ctx, n).unwrap(),
-            n,
+            (n, facemorph::gpu::probe::expected_hash(n)),
             "driver {} truncates shader loops",
             ctx.describe()
         );

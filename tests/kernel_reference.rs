@@ -1,15 +1,15 @@
-//! Our kernels reproduce scalismo's own numbers (../shared/reference/scalismo-kernels.json) and the
-//! face prior config builds the basel-face-pipeline kernel.
+//! Our kernels reproduce scalismo's own numbers (`tests/fixtures/scalismo-kernels.json`: 24×24
+//! kernel matrices computed by scalismo itself, copied from ../shared/reference so the test always
+//! runs) and the face prior config builds the basel-face-pipeline kernel.
 
 mod common;
 
 use facemorph::kernel::{config::PriorConfig, Kernel, Point};
 use std::path::PathBuf;
 
-fn reference() -> Option<serde_json::Value> {
-    let p = common::shared_data()?.join("../reference/scalismo-kernels.json");
-    let text = std::fs::read_to_string(p).ok()?;
-    Some(serde_json::from_str(&text).expect("reference json"))
+fn reference() -> serde_json::Value {
+    let text = include_str!("fixtures/scalismo-kernels.json");
+    serde_json::from_str(text).expect("reference json")
 }
 
 fn check(kernel: &Kernel, key: &str, r: &serde_json::Value) {
@@ -36,16 +36,7 @@ fn check(kernel: &Kernel, key: &str, r: &serde_json::Value) {
     for (i, row) in m.iter().enumerate() {
         for (j, v) in row.as_array().unwrap().iter().enumerate() {
             let want = v.as_f64().unwrap();
-            let got = kernel.k(
-                Point {
-                    p: pts[i],
-                    vertex: None,
-                },
-                Point {
-                    p: pts[j],
-                    vertex: None,
-                },
-            );
+            let got = kernel.k(Point { p: pts[i] }, Point { p: pts[j] });
             // scalismo's matrix-valued kernels are the scalar times I.
             assert_eq!(got[0][1], 0.0);
             assert_eq!(got[0][0], got[2][2]);
@@ -66,9 +57,7 @@ fn check(kernel: &Kernel, key: &str, r: &serde_json::Value) {
 
 #[test]
 fn gaussian_matches_scalismo() {
-    let Some(r) = reference() else {
-        return eprintln!("no ../shared/reference: skipped");
-    };
+    let r = reference();
     check(
         &Kernel::gaussian(30.0, 10.0),
         "gaussian_sigma30_scale10",
@@ -84,9 +73,7 @@ fn gaussian_matches_scalismo() {
 
 #[test]
 fn bspline_levels_match_scalismo() {
-    let Some(r) = reference() else {
-        return eprintln!("no ../shared/reference: skipped");
-    };
+    let r = reference();
     for level in -6..=-2 {
         check(
             &Kernel::bspline(level),
@@ -98,9 +85,7 @@ fn bspline_levels_match_scalismo() {
 
 #[test]
 fn face_levels_match_the_basel_pipeline() {
-    let Some(r) = reference() else {
-        return eprintln!("no ../shared/reference: skipped");
-    };
+    let r = reference();
     let k = Kernel::Sum(
         [(-6, 128.0), (-5, 64.0), (-4, 32.0), (-3, 10.0), (-2, 4.0)]
             .iter()
@@ -143,7 +128,7 @@ fn bad_configs_are_rejected_with_a_reason() {
             .and_then(|c| c.kernel(Some(&lms)))
             .expect_err(text);
         assert!(
-            err.0.contains(want),
+            err.to_string().contains(want),
             "config {text:?}: error {err} does not mention {want}"
         );
     }
@@ -158,7 +143,7 @@ fn shipped_face_prior_parses_and_needs_landmarks() {
     let cfg = PriorConfig::read(&path).unwrap();
     assert!(cfg.needs_landmarks());
     let err = cfg.kernel(None).unwrap_err();
-    assert!(err.0.contains("landmarks"));
+    assert!(err.to_string().contains("landmarks"));
     let lms: Vec<_> = (0..68)
         .map(|i| facemorph::landmarks::Landmark {
             id: i.to_string(),

@@ -1,49 +1,58 @@
-//! `facemorph bench prior`: time the face prior to rank 1000 at ~10k and full resolution, on the
-//! GPU stage and on its CPU twin, each in its own process so peak memory is measured per run.
+//! `facemorph bench`: timings of the GPU stages against their CPU twins. Each measurement runs in
+//! a child process of this binary (a hidden `--one…` flag), so peak memory is per run.
 
-use super::prior::{self, Method, Options};
-use crate::error::{Error, Result};
-use crate::gpu::Backend;
-use crate::mesh::{decimate, TriangleMesh};
+use facemorph::bench::{self, prior::Setup};
+use facemorph::error::{Error, Result};
+use facemorph::gpu::Backend;
 use std::path::PathBuf;
-use std::time::Instant;
 
-pub struct BenchArgs {
-    pub reference: PathBuf,
-    pub landmarks: Option<PathBuf>,
-    pub config: PathBuf,
-    pub rank: usize,
-    pub sizes: Vec<usize>,
+/// Benchmarks that print timings and ratios against the CPU twin.
+#[derive(clap::Subcommand)]
+pub enum Args {
+    /// Algorithm 1 at ~10k and full resolution with a rank-1000 face prior, GPU and CPU twin.
+    Register {
+        #[command(flatten)]
+        setup: SetupArgs,
+        /// Internal: run one measurement on this prior.
+        #[arg(long, hide = true)]
+        one_prior: Option<PathBuf>,
+    },
+    /// The face prior to rank 1000 at ~10k and full resolution, GPU and CPU twin.
+    Prior {
+        #[command(flatten)]
+        setup: SetupArgs,
+        /// Internal: run one measurement in this process.
+        #[arg(long, hide = true)]
+        one: Option<usize>,
+        #[arg(long, value_enum, default_value = "auto", hide = true)]
+        backend: Backend,
+    },
 }
 
-impl BenchArgs {
-    /// The face prior the benchmarks build: pivoted Cholesky to the rank, no progress bar.
-    fn prior_options(&self, reference: PathBuf, backend: Backend) -> Options {
-        Options {
-            reference,
-            landmarks: self.landmarks.clone(),
+#[derive(clap::Args)]
+pub struct SetupArgs {
+    #[arg(long, default_value = "data/example/reference.ply")]
+    reference: PathBuf,
+    #[arg(long, default_value = "data/example/reference.json")]
+    landmarks: PathBuf,
+    #[arg(long, default_value = "assets/face-prior.toml")]
+    config: PathBuf,
+    #[arg(long, default_value_t = 1000)]
+    rank: usize,
+    /// Vertex counts to run (decimated from the reference; larger than it = full).
+    #[arg(long, value_delimiter = ',', default_value = "10000,1000000")]
+    sizes: Vec<usize>,
+}
+
+impl SetupArgs {
+    fn setup(&self) -> Setup {
+        Setup {
+            reference: self.reference.clone(),
+            landmarks: Some(self.landmarks.clone()),
             config: self.config.clone(),
             rank: self.rank,
-            variance: None,
-            method: Method::PivotedCholesky,
-            inducing: None,
-            backend,
-            quiet: true,
-            expressions: None,
         }
     }
-}
-
-/// Peak resident memory of this process (VmHWM), in MiB.
-pub fn peak_rss_mib() -> f64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
-                .and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok())
-        })
-        .map_or(f64::NAN, |kb| kb / 1024.0)
 }
 
 /// Run a bench child and return the fields of its `BENCH` line, or print why it failed.
@@ -72,51 +81,58 @@ fn child_fields(mut cmd: std::process::Command, label: &str) -> Result<Option<Ve
     }
 }
 
-pub fn machine() -> String {
-    let cpu = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("model name"))
-                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
-        })
-        .unwrap_or_else(|| "unknown CPU".into());
-    let gpu = crate::gpu::context().map_or("none (CPU twins)".to_string(), |c| c.describe());
-    format!(
-        "{cpu}, {} threads; GPU: {gpu}",
-        std::thread::available_parallelism().map_or(1, |n| n.get())
-    )
+fn own_exe() -> Result<PathBuf> {
+    std::env::current_exe().map_err(|e| Error::msg(format!("cannot find own executable: {e}")))
 }
 
-/// One measurement, run in a child process: prints a single `BENCH` line.
-pub fn one(args: &BenchArgs, size: usize, backend: Backend) -> Result<()> {
-    let full = TriangleMesh::read(&args.reference)?;
-    let mesh = decimate::to_vertex_count(&full, size);
-    let tmp =
-        std::env::temp_dir().join(format!("facemorph-bench-{}-{size}.ply", std::process::id()));
-    mesh.write(&tmp)?;
-    let o = args.prior_options(tmp.clone(), backend);
-    let t = Instant::now();
-    let r = prior::build(&o);
-    let secs = t.elapsed().as_secs_f64();
-    let _ = std::fs::remove_file(&tmp);
-    let (gp, report, _) = r?;
-    println!(
-        "BENCH {} {} {:.3} {:.1} {:.6} {}",
-        gp.n_points(),
-        report.rank,
-        secs,
-        peak_rss_mib(),
-        report.captured_fraction,
-        report.backend.replace(' ', "_")
-    );
-    Ok(())
+fn ratio(times: &[f64]) {
+    if times.len() == 2 {
+        println!(
+            "{:>9} CPU twin / GPU time ratio: {:.2}",
+            "",
+            times[1] / times[0]
+        );
+    }
 }
 
-pub fn run(args: &BenchArgs) -> Result<()> {
-    let exe = std::env::current_exe()
-        .map_err(|e| Error::msg(format!("cannot find own executable: {e}")))?;
-    println!("machine: {}", machine());
+pub fn run(a: Args) -> Result<()> {
+    match a {
+        Args::Prior {
+            setup,
+            one: Some(size),
+            backend,
+        } => {
+            let r = bench::prior::measure(&setup.setup(), size, backend)?;
+            println!(
+                "BENCH {} {} {:.3} {:.1} {:.6} {}",
+                r.vertices,
+                r.rank,
+                r.seconds,
+                r.peak_mib,
+                r.captured,
+                r.backend.replace(' ', "_")
+            );
+            Ok(())
+        }
+        Args::Prior { setup, .. } => prior(&setup),
+        Args::Register {
+            setup,
+            one_prior: Some(p),
+        } => {
+            let r = bench::register::measure(&p, &setup.landmarks)?;
+            println!(
+                "BENCH {} {:.3} {} {:.1} {:.4}",
+                r.vertices, r.seconds, r.iterations, r.peak_mib, r.mean_distance
+            );
+            Ok(())
+        }
+        Args::Register { setup, .. } => register(&setup),
+    }
+}
+
+fn prior(args: &SetupArgs) -> Result<()> {
+    let exe = own_exe()?;
+    println!("machine: {}", bench::machine());
     println!(
         "face prior ({}), rank {}, pivoted Cholesky",
         args.config.display(),
@@ -143,10 +159,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             cmd.arg("--reference")
                 .arg(&args.reference)
                 .arg("--config")
-                .arg(&args.config);
-            if let Some(l) = &args.landmarks {
-                cmd.arg("--landmarks").arg(l);
-            }
+                .arg(&args.config)
+                .arg("--landmarks")
+                .arg(&args.landmarks);
             let Some(f) = child_fields(cmd, &format!("{size:>9} {backend}"))? else {
                 continue;
             };
@@ -163,24 +178,17 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 f[5].replace('_', " ")
             );
         }
-        if times.len() == 2 {
-            println!(
-                "{:>9} CPU twin / GPU time ratio: {:.2}",
-                "",
-                times[1] / times[0]
-            );
-        }
+        ratio(&times);
     }
     Ok(())
 }
 
-/// `facemorph bench register`: Algorithm 1's whole schedule and its time per L-BFGS iteration at
-/// each size, closest points on the GPU stage and on the CPU twin (a child process each, so peak
-/// memory is per run). The target is a random face of the prior itself, moved by a similarity.
-pub fn register_bench(args: &BenchArgs) -> Result<()> {
-    let exe = std::env::current_exe()
-        .map_err(|e| Error::msg(format!("cannot find own executable: {e}")))?;
-    println!("machine: {}", machine());
+/// Algorithm 1's whole schedule and its time per L-BFGS iteration at each size, closest points on
+/// the GPU stage and on the CPU twin. The target is a random face of the prior itself, moved by a
+/// similarity.
+fn register(args: &SetupArgs) -> Result<()> {
+    let exe = own_exe()?;
+    println!("machine: {}", bench::machine());
     println!(
         "registration, face prior rank {}, default schedule (6 levels × 20 iterations)",
         args.rank
@@ -189,28 +197,19 @@ pub fn register_bench(args: &BenchArgs) -> Result<()> {
         "{:>9} {:>6} {:>10} {:>8} {:>12} {:>10} {:>10}",
         "vertices", "", "schedule s", "iters", "s/iteration", "peak MiB", "mean mm"
     );
-    let full = TriangleMesh::read(&args.reference)?;
     for &size in &args.sizes {
-        let mesh = decimate::to_vertex_count(&full, size);
-        let dir = std::env::temp_dir().join(format!(
-            "facemorph-bench-register-{}-{size}",
-            std::process::id()
-        ));
-        std::fs::create_dir_all(&dir).map_err(|e| Error::file(&dir, e))?;
-        let ref_path = dir.join("reference.ply");
-        mesh.write(&ref_path)?;
-        let o = args.prior_options(ref_path.clone(), Backend::Auto);
-        let (gp, _, _) = prior::build(&o)?;
-        let prior_path = dir.join("prior.h5");
-        super::files::write_gp(&prior_path, gp, Default::default())?;
+        let dir = tempfile::Builder::new()
+            .prefix("facemorph-bench-register-")
+            .tempdir()
+            .map_err(|e| Error::msg(format!("temporary folder: {e}")))?;
+        let prior_path = bench::register::prepare(&args.setup(), size, dir.path())?;
         let mut times = Vec::new();
         for backend in ["gpu", "cpu"] {
             let mut cmd = std::process::Command::new(&exe);
             cmd.args(["bench", "register", "--one-prior"])
-                .arg(&prior_path);
-            if let Some(l) = &args.landmarks {
-                cmd.arg("--landmarks").arg(l);
-            }
+                .arg(&prior_path)
+                .arg("--landmarks")
+                .arg(&args.landmarks);
             if backend == "cpu" {
                 cmd.env("FACEMORPH_BACKEND", "cpu");
             }
@@ -230,68 +229,7 @@ pub fn register_bench(args: &BenchArgs) -> Result<()> {
                 f[4]
             );
         }
-        if times.len() == 2 {
-            println!(
-                "{:>9} CPU twin / GPU time ratio: {:.2}",
-                "",
-                times[1] / times[0]
-            );
-        }
-        let _ = std::fs::remove_dir_all(&dir);
+        ratio(&times);
     }
-    Ok(())
-}
-
-/// One registration measurement in this process: prints a `BENCH` line.
-pub fn register_one(prior_path: &std::path::Path, landmarks: &std::path::Path) -> Result<()> {
-    use rand::SeedableRng;
-    let (gp, _) = super::files::read_gp(prior_path)?;
-    let ref_lms = crate::landmarks::read(landmarks)?;
-    let mut rng = rand::rngs::StdRng::seed_from_u64(7);
-    let u = gp.sample(&mut rng);
-    let (c, s) = (0.2f64.cos(), 0.2f64.sin());
-    let move_ = |p: [f64; 3]| {
-        [
-            c * p[0] + s * p[2] + 5.0,
-            p[1] - 3.0,
-            -s * p[0] + c * p[2] + 2.0,
-        ]
-    };
-    let target = gp.warp(&u).transformed(move_);
-    let tl: Vec<crate::landmarks::Landmark> = ref_lms
-        .iter()
-        .map(|l| {
-            let v = crate::register::lines::nearest_vertex(&gp.reference, l.point) as usize;
-            let p = [
-                l.point[0] + u[3 * v],
-                l.point[1] + u[3 * v + 1],
-                l.point[2] + u[3 * v + 2],
-            ];
-            crate::landmarks::Landmark {
-                id: l.id.clone(),
-                point: move_(p),
-                noise: None,
-            }
-        })
-        .collect();
-    let input = crate::register::Input {
-        model: &gp,
-        reference_landmarks: &ref_lms,
-        target: &target,
-        target_landmarks: &tl,
-        lines: None,
-    };
-    let t = Instant::now();
-    let r = crate::register::register(&input, &Default::default())?;
-    let secs = t.elapsed().as_secs_f64();
-    let iters: usize = r.report.levels.iter().map(|l| l.iterations).sum();
-    println!(
-        "BENCH {} {:.3} {} {:.1} {:.4}",
-        gp.n_points(),
-        secs,
-        iters,
-        peak_rss_mib(),
-        r.report.mean_distance
-    );
     Ok(())
 }

@@ -1,10 +1,17 @@
 //! `facemorph info`: what is in a file.
 
-use crate::error::Result;
-use crate::mesh::TriangleMesh;
-use std::path::Path;
+use facemorph::mesh::TriangleMesh;
+use facemorph::Result;
+use std::path::PathBuf;
 
-pub fn run(path: &Path) -> Result<()> {
+/// Describe a model (.h5), mesh (.ply/.obj) or landmark file.
+#[derive(clap::Args)]
+pub struct Args {
+    file: PathBuf,
+}
+
+pub fn run(a: Args) -> Result<()> {
+    let path = a.file.as_path();
     let ext = path
         .extension()
         .map(|e| e.to_string_lossy().to_lowercase())
@@ -27,7 +34,7 @@ pub fn run(path: &Path) -> Result<()> {
             );
         }
         "json" | "ljson" | "pts" | "tlms" | "csv" => {
-            let l = crate::landmarks::read(path)?;
+            let l = facemorph::landmarks::read(path)?;
             println!("{}: {} landmarks", path.display(), l.len());
             for lm in l.iter().take(100) {
                 println!(
@@ -44,7 +51,7 @@ pub fn run(path: &Path) -> Result<()> {
                 );
             }
         }
-        _ => println!("{}", crate::statismo::describe(path)?),
+        _ => println!("{}", facemorph::statismo::describe(path)?),
     }
     Ok(())
 }

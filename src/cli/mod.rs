@@ -1,13 +1,11 @@
-//! The `facemorph` commands. Each file turns arguments into library calls and prints what a user
-//! needs to see; the work itself lives in the stages.
+//! The `facemorph` commands: each file holds one command's arguments (clap) and prints what a user
+//! needs to see; the work itself is a call into the library.
 
 pub mod bench;
 pub mod eval;
 pub mod expressions;
-pub mod files;
 pub mod ict;
 pub mod info;
-pub mod pictures;
 pub mod posterior;
 pub mod prior;
 pub mod reference;

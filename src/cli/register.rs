@@ -1,171 +1,97 @@
-//! `facemorph register`: Algorithm 1 over a folder (or manifest) of targets, with a progress bar,
-//! per-target failure isolation, atomic outputs, `--resume` and `--shard i/n`.
-//!
-//! Each target's outputs go to `OUT/<name>/` (registered mesh, per-vertex distances, coefficients,
-//! report, picture), written in `OUT/.<name>.partial/` and renamed into place, so a folder that
-//! exists is complete and a killed run leaves nothing half-written under a real name.
+//! `facemorph register`: Algorithm 1 over a folder (or manifest) of targets, with a progress bar
+//! and a summary table (the runner is `facemorph::register::batch`).
 
-use super::files::{read_gp, write_atomic};
-use crate::error::{Error, Result};
-use crate::landmarks;
-use crate::mesh::TriangleMesh;
-use crate::register::lines::{self, Lines};
-use crate::register::{register_with_progress, Input, Options};
+use facemorph::error::Error;
+use facemorph::register::batch::{self, parse_shard, Batch};
+use facemorph::register::Options;
+use facemorph::Result;
 use indicatif::{ProgressBar, ProgressStyle};
-use serde::Serialize;
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::path::PathBuf;
 
-#[derive(Clone, Debug)]
-pub struct TargetFiles {
-    pub name: String,
-    pub mesh: PathBuf,
-    pub landmarks: Option<PathBuf>,
-    pub lines: Option<PathBuf>,
+/// Register the model to every target (Algorithm 1): a folder of meshes with landmark files of
+/// the same stem (and optional <stem>.lines.json), or a manifest of `mesh,landmarks[,lines]`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The prior (or any low-rank model) to fit, statismo .h5.
+    #[arg(long)]
+    prior: PathBuf,
+    /// Landmarks on the model's reference, matched to the targets' by id.
+    #[arg(long)]
+    reference_landmarks: PathBuf,
+    /// Line landmarks on the reference ({"name": [[x, y, z], …]}), matched to targets' by name.
+    #[arg(long)]
+    reference_lines: Option<PathBuf>,
+    /// Folder or manifest of targets.
+    #[arg(long)]
+    targets: PathBuf,
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Skip targets whose results already exist (after a killed or partial run).
+    #[arg(long)]
+    resume: bool,
+    /// Process only targets i, i+n, i+2n, … (e.g. a SLURM array's task id / count).
+    #[arg(long, value_parser = parse_shard)]
+    shard: Option<(usize, usize)>,
+    /// At most this many model points in the data term (a fixed random subset).
+    #[arg(long, default_value_t = 20000)]
+    max_points: usize,
+    /// L-BFGS iterations per level of the schedule.
+    #[arg(long, default_value_t = 20)]
+    iterations: usize,
+    /// Drop points whose closest target point is within this distance (mm) of a hole or border.
+    #[arg(long, default_value_t = 8.0)]
+    hole_distance: f64,
+    /// Skip the comparison pictures.
+    #[arg(long)]
+    no_pictures: bool,
 }
 
-const MESH_EXT: [&str; 2] = ["ply", "obj"];
-const LANDMARK_EXT: [&str; 5] = ["json", "ljson", "pts", "tlms", "csv"];
+/// The batch's progress as a terminal progress bar.
+struct Bar(ProgressBar);
 
-/// Targets from a folder (each mesh with landmarks of the same stem, optional `<stem>.lines.json`)
-/// or a manifest (lines of `mesh[,landmarks[,lines]]`, paths relative to the manifest).
-pub fn discover(targets: &Path) -> Result<Vec<TargetFiles>> {
-    let mut out = Vec::new();
-    if targets.is_dir() {
-        let mut entries: Vec<PathBuf> = std::fs::read_dir(targets)
-            .map_err(|e| Error::file(targets, e))?
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .collect();
-        entries.sort();
-        for mesh in &entries {
-            let ext = mesh
-                .extension()
-                .map(|e| e.to_string_lossy().to_lowercase())
-                .unwrap_or_default();
-            if !MESH_EXT.contains(&ext.as_str()) {
-                continue;
-            }
-            let stem = mesh
-                .file_stem()
-                .map(|s| s.to_string_lossy().to_string())
-                .unwrap_or_default();
-            let landmarks = LANDMARK_EXT
-                .iter()
-                .map(|e| targets.join(format!("{stem}.{e}")))
-                .find(|p| p.is_file());
-            let l = targets.join(format!("{stem}.lines.json"));
-            out.push(TargetFiles {
-                name: stem,
-                mesh: mesh.clone(),
-                landmarks,
-                lines: l.is_file().then_some(l),
-            });
-        }
-    } else {
-        let text = std::fs::read_to_string(targets).map_err(|e| Error::file(targets, e))?;
-        let base = targets.parent().unwrap_or(Path::new("."));
-        for (i, line) in text.lines().enumerate() {
-            let line = line.trim();
-            if line.is_empty() || line.starts_with('#') {
-                continue;
-            }
-            let f: Vec<&str> = line.split(',').map(str::trim).collect();
-            let mesh = base.join(f[0]);
-            let name = mesh
-                .file_stem()
-                .map(|s| s.to_string_lossy().to_string())
-                .unwrap_or_else(|| format!("target{i}"));
-            out.push(TargetFiles {
-                name,
-                mesh,
-                landmarks: f.get(1).filter(|s| !s.is_empty()).map(|s| base.join(s)),
-                lines: f.get(2).filter(|s| !s.is_empty()).map(|s| base.join(s)),
-            });
-        }
+impl batch::Progress for Bar {
+    fn start(&self, targets: usize) {
+        self.0.set_length(targets as u64);
     }
-    let mut seen = std::collections::HashSet::new();
-    for t in &out {
-        if !seen.insert(&t.name) {
-            return Err(Error::file(
-                targets,
-                format!("two targets are named '{}'; names must be unique", t.name),
-            ));
-        }
+    fn target(&self, name: &str) {
+        self.0.set_message(name.to_string());
     }
-    if out.is_empty() {
-        return Err(Error::file(targets, "no target meshes (.ply, .obj) found"));
+    fn level(&self, name: &str, level: usize, levels: usize) {
+        self.0
+            .set_message(format!("{name}: level {}/{levels}", level + 1));
     }
-    Ok(out)
+    fn failed(&self, name: &str, error: &Error) {
+        self.0.println(format!("{name}: failed: {error}"));
+    }
+    fn finished_one(&self) {
+        self.0.inc(1);
+    }
+    fn finish(&self) {
+        self.0.finish_and_clear();
+    }
 }
 
-/// `i/n` → (i, n).
-pub fn parse_shard(s: &str) -> Result<(usize, usize)> {
-    let bad = || {
-        Error::msg(format!(
-            "--shard must look like i/n with 0 <= i < n, got '{s}'"
-        ))
+pub fn run(a: Args) -> Result<()> {
+    let mut options = Options {
+        max_points: a.max_points,
+        hole_distance: a.hole_distance,
+        ..Default::default()
     };
-    let (a, b) = s.split_once('/').ok_or_else(bad)?;
-    let (i, n): (usize, usize) = (
-        a.trim().parse().map_err(|_| bad())?,
-        b.trim().parse().map_err(|_| bad())?,
-    );
-    if n == 0 || i >= n {
-        return Err(bad());
+    for l in &mut options.levels {
+        l.iterations = a.iterations;
     }
-    Ok((i, n))
-}
-
-#[derive(Serialize)]
-struct TargetReport<'a> {
-    name: &'a str,
-    status: &'a str,
-    error: Option<String>,
-    mesh: String,
-    registration: Option<&'a crate::register::Report>,
-}
-
-pub struct BatchArgs {
-    pub prior: PathBuf,
-    pub reference_landmarks: PathBuf,
-    pub reference_lines: Option<PathBuf>,
-    pub targets: PathBuf,
-    pub output: PathBuf,
-    pub resume: bool,
-    pub shard: Option<String>,
-    pub options: Options,
-    pub pictures: bool,
-}
-
-struct Row {
-    name: String,
-    status: String,
-    mean: f64,
-    p95: f64,
-    secs: f64,
-}
-
-pub fn run(a: &BatchArgs) -> Result<()> {
-    let (gp, _) = read_gp(&a.prior)?;
-    let ref_lms = landmarks::read(&a.reference_landmarks)?;
-    landmarks::check_on_mesh(&a.reference_landmarks, &ref_lms, &gp.reference, 5.0)?;
-    let ref_lines = match &a.reference_lines {
-        Some(p) => Some(lines::snap_to_vertices(&lines::read(p)?, &gp.reference)),
-        None => None,
+    let b = Batch {
+        prior: a.prior,
+        reference_landmarks: a.reference_landmarks,
+        reference_lines: a.reference_lines,
+        targets: a.targets,
+        output: a.output,
+        resume: a.resume,
+        shard: a.shard,
+        options,
+        pictures: !a.no_pictures,
     };
-    let mut targets = discover(&a.targets)?;
-    if let Some(s) = &a.shard {
-        let (i, n) = parse_shard(s)?;
-        targets = targets
-            .into_iter()
-            .enumerate()
-            .filter(|(k, _)| k % n == i)
-            .map(|(_, t)| t)
-            .collect();
-    }
-    std::fs::create_dir_all(&a.output).map_err(|e| Error::file(&a.output, e))?;
-    let bar = ProgressBar::new(targets.len() as u64);
+    let bar = ProgressBar::new(0);
     bar.set_style(
         ProgressStyle::with_template(
             "{elapsed_precise} [{bar:30}] {pos}/{len} targets, ETA {eta} {msg}",
@@ -173,65 +99,7 @@ pub fn run(a: &BatchArgs) -> Result<()> {
         .expect("static template")
         .progress_chars("=> "),
     );
-    let mut rows = Vec::new();
-    for t in &targets {
-        let dir = a.output.join(&t.name);
-        if a.resume && dir.join("report.json").is_file() {
-            rows.push(summarise_existing(&t.name, &dir));
-            bar.inc(1);
-            continue;
-        }
-        bar.set_message(t.name.clone());
-        let start = Instant::now();
-        let row = match register_one(
-            &gp,
-            &ref_lms,
-            ref_lines.as_ref(),
-            t,
-            &a.options,
-            a.pictures,
-            &bar,
-        ) {
-            Ok((files, report)) => {
-                let r = TargetReport {
-                    name: &t.name,
-                    status: "ok",
-                    error: None,
-                    mesh: t.mesh.display().to_string(),
-                    registration: Some(&report),
-                };
-                publish(&a.output, &t.name, files, &r)?;
-                Row {
-                    name: t.name.clone(),
-                    status: "ok".into(),
-                    mean: report.mean_distance,
-                    p95: report.p95_distance,
-                    secs: start.elapsed().as_secs_f64(),
-                }
-            }
-            Err(e) => {
-                bar.println(format!("{}: failed: {e}", t.name));
-                let r = TargetReport {
-                    name: &t.name,
-                    status: "failed",
-                    error: Some(e.0.clone()),
-                    mesh: t.mesh.display().to_string(),
-                    registration: None,
-                };
-                publish(&a.output, &t.name, Vec::new(), &r)?;
-                Row {
-                    name: t.name.clone(),
-                    status: "failed".into(),
-                    mean: f64::NAN,
-                    p95: f64::NAN,
-                    secs: start.elapsed().as_secs_f64(),
-                }
-            }
-        };
-        rows.push(row);
-        bar.inc(1);
-    }
-    bar.finish_and_clear();
+    let rows = batch::run(&b, &Bar(bar))?;
     println!(
         "{:<24} {:>8} {:>10} {:>10} {:>8}",
         "target", "status", "mean (mm)", "p95 (mm)", "time (s)"
@@ -246,92 +114,7 @@ pub fn run(a: &BatchArgs) -> Result<()> {
     println!(
         "{} registered, {failed} failed; results in {}",
         rows.len() - failed,
-        a.output.display()
+        b.output.display()
     );
     Ok(())
-}
-
-fn summarise_existing(name: &str, dir: &Path) -> Row {
-    let v: serde_json::Value = std::fs::read_to_string(dir.join("report.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str(&t).ok())
-        .unwrap_or_default();
-    let g = |k: &str| v["registration"][k].as_f64().unwrap_or(f64::NAN);
-    Row {
-        name: name.to_string(),
-        status: format!("{} (kept)", v["status"].as_str().unwrap_or("?")),
-        mean: g("mean_distance"),
-        p95: g("p95_distance"),
-        secs: g("seconds"),
-    }
-}
-
-type Files = Vec<(String, Vec<u8>)>;
-
-fn register_one(
-    gp: &crate::gp::LowRankGp,
-    ref_lms: &[landmarks::Landmark],
-    ref_lines: Option<&BTreeMap<String, Vec<u32>>>,
-    t: &TargetFiles,
-    opts: &Options,
-    pictures: bool,
-    bar: &ProgressBar,
-) -> Result<(Files, crate::register::Report)> {
-    let mesh = TriangleMesh::read(&t.mesh)?;
-    let lp = t
-        .landmarks
-        .as_ref()
-        .ok_or_else(|| Error::file(&t.mesh, "no landmark file of the same name"))?;
-    let lms = landmarks::read(lp)?;
-    let tlines: Option<Lines> = match &t.lines {
-        Some(p) => Some(lines::read(p)?),
-        None => None,
-    };
-    let input = Input {
-        model: gp,
-        reference_landmarks: ref_lms,
-        target: &mesh,
-        target_landmarks: &lms,
-        lines: ref_lines.zip(tlines.as_ref()),
-    };
-    let on_level = |k: usize, n: usize| bar.set_message(format!("{}: level {}/{n}", t.name, k + 1));
-    let r = register_with_progress(&input, opts, &on_level).map_err(|e| e.in_file(&t.mesh))?;
-    let mut files: Files = vec![("registered.ply".into(), r.mesh.to_ply_bytes())];
-    let mut d = String::from("vertex,distance\n");
-    for (i, x) in r.distances.iter().enumerate() {
-        d.push_str(&format!("{i},{x}\n"));
-    }
-    files.push(("distances.csv".into(), d.into_bytes()));
-    files.push((
-        "coefficients.json".into(),
-        serde_json::to_vec(&r.alpha).map_err(|e| Error::msg(e.to_string()))?,
-    ));
-    if pictures {
-        files.push((
-            "comparison.png".into(),
-            super::pictures::comparison_png(&mesh, &r.mesh, &r.distances)?,
-        ));
-    }
-    Ok((files, r.report))
-}
-
-/// Write a target's files into a hidden folder, then rename it to `OUT/<name>`.
-fn publish(out: &Path, name: &str, files: Files, report: &TargetReport) -> Result<()> {
-    let partial = out.join(format!(".{name}.partial"));
-    let done = out.join(name);
-    let _ = std::fs::remove_dir_all(&partial);
-    std::fs::create_dir_all(&partial).map_err(|e| Error::file(&partial, e))?;
-    for (f, bytes) in files {
-        let p = partial.join(&f);
-        std::fs::write(&p, bytes).map_err(|e| Error::file(&p, e))?;
-    }
-    let rp = partial.join("report.json");
-    let text = serde_json::to_string_pretty(report).map_err(|e| Error::msg(e.to_string()))?;
-    write_atomic(&rp, |tmp| {
-        std::fs::write(tmp, &text).map_err(|e| Error::file(tmp, e))
-    })?;
-    if done.exists() {
-        std::fs::remove_dir_all(&done).map_err(|e| Error::file(&done, e))?;
-    }
-    std::fs::rename(&partial, &done).map_err(|e| Error::file(&done, e))
 }

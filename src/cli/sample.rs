@@ -1,18 +1,33 @@
 //! `facemorph sample`: random faces from a model, as PLY meshes and a PNG contact sheet.
 
-use super::files::{read_gp, write_atomic};
-use crate::error::{Error, Result};
-use crate::render::preview::{contact_sheet, View};
+use facemorph::error::{Error, Result};
+use facemorph::gp::file::read_gp;
+use facemorph::output::write_atomic;
+use facemorph::render::preview::{contact_sheet, View};
 use rand::SeedableRng;
-use std::path::Path;
+use std::path::PathBuf;
 
-pub fn run(model: &Path, n: usize, seed: u64, out: &Path) -> Result<()> {
-    let (gp, _) = read_gp(model)?;
+/// Draw random faces from a model: PLY meshes and a PNG contact sheet (mean first).
+#[derive(clap::Args)]
+pub struct Args {
+    model: PathBuf,
+    #[arg(short, default_value_t = 8)]
+    n: usize,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output folder.
+    #[arg(short, long)]
+    output: PathBuf,
+}
+
+pub fn run(a: Args) -> Result<()> {
+    let (gp, _) = read_gp(&a.model)?;
+    let out = &a.output;
     std::fs::create_dir_all(out).map_err(|e| Error::file(out, e))?;
-    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+    let mut rng = rand::rngs::StdRng::seed_from_u64(a.seed);
     let mut meshes = vec![gp.warp(&gp.mean)];
     let mut labels = vec!["mean".to_string()];
-    for i in 0..n {
+    for i in 0..a.n {
         let mesh = gp.warp(&gp.sample(&mut rng));
         let path = out.join(format!("sample-{i:03}.ply"));
         write_atomic(&path, |tmp| mesh.write(tmp))?;
@@ -32,8 +47,10 @@ pub fn run(model: &Path, n: usize, seed: u64, out: &Path) -> Result<()> {
             .map_err(|e| Error::file(&png, e))
     })?;
     println!(
-        "sample: wrote {n} meshes and {} (mean + samples, seed {seed})",
-        png.display()
+        "sample: wrote {} meshes and {} (mean + samples, seed {})",
+        a.n,
+        png.display(),
+        a.seed
     );
     Ok(())
 }

@@ -2,7 +2,7 @@
 //! crate). The viewer is its own binary so that the command-line tools build without egui; this
 //! finds it beside the running `facemorph` (both land in `target/<profile>/`) or on PATH.
 
-use crate::error::{Error, Result};
+use facemorph::error::{Error, Result};
 use std::path::{Path, PathBuf};
 
 pub const VIEWER: &str = "facemorph-viewer";
@@ -22,7 +22,21 @@ pub fn find_viewer(exe: Option<&Path>, path_var: Option<&std::ffi::OsStr>) -> Op
         .find(|p| p.is_file())
 }
 
-pub fn run(file: &Path, extra: &[String]) -> Result<()> {
+/// Open a prior or model (.h5), a mesh (.ply/.obj), a registration or a fit folder in the
+/// viewer (needs `cargo build --release -p facemorph-viewer`).
+#[derive(clap::Args)]
+pub struct Args {
+    file: PathBuf,
+    /// Options passed on to facemorph-viewer (e.g. --size 1600x1000).
+    #[arg(last = true)]
+    viewer_args: Vec<String>,
+}
+
+pub fn run(a: Args) -> Result<()> {
+    open(&a.file, &a.viewer_args)
+}
+
+fn open(file: &Path, extra: &[String]) -> Result<()> {
     if !file.exists() {
         return Err(Error::file(file, "no such file or folder"));
     }
@@ -70,7 +84,7 @@ mod tests {
 
     #[test]
     fn a_missing_file_is_named() {
-        let e = run(Path::new("/nonexistent/face.ply"), &[]).unwrap_err();
-        assert!(e.0.starts_with("/nonexistent/face.ply: "), "{e}");
+        let e = open(Path::new("/nonexistent/face.ply"), &[]).unwrap_err();
+        assert!(e.to_string().starts_with("/nonexistent/face.ply: "), "{e}");
     }
 }

@@ -6,9 +6,9 @@
 //! `closest_all_auto` redoes them on the host. It also refines every GPU answer exactly (f64) on
 //! the triangle the shader chose, so both paths return the same `Closest` up to near-ties.
 
-use crate::gpu::{self, Binding, Context};
-use crate::error::{Error, Result};
 use super::{Closest, Target};
+use crate::error::{Error, Result};
+use crate::gpu::{self, Binding, Context};
 use rayon::prelude::*;
 
 const TEMPLATE: &str = include_str!("../../shaders/closest_point.wgsl");

@@ -209,14 +209,20 @@ mod tests {
         assert!(write(dir.path(), &r, &photo, &small).is_err());
         write(dir.path(), &r, &photo, &rendering).unwrap();
         small.save(dir.path().join("rendering.png")).unwrap();
-        let e = read(dir.path()).unwrap_err().0;
+        let e = read(dir.path()).unwrap_err().to_string();
         assert!(e.contains("rendering.png") && e.contains("photo"), "{e}");
         std::fs::write(dir.path().join(FILE), "{\"photo\": 3}").unwrap();
-        assert!(read(dir.path()).unwrap_err().0.contains("fit.json"));
+        assert!(read(dir.path())
+            .unwrap_err()
+            .to_string()
+            .contains("fit.json"));
         r.trace.accepted.pop();
         let json = serde_json::to_string(&r).unwrap();
         std::fs::write(dir.path().join(FILE), json).unwrap();
-        assert!(read(dir.path()).unwrap_err().0.contains("accepted"));
+        assert!(read(dir.path())
+            .unwrap_err()
+            .to_string()
+            .contains("accepted"));
         r.trace.accepted.clear();
         r.photo = "../elsewhere.png".into();
         assert!(write(dir.path(), &r, &photo, &rendering).is_err());

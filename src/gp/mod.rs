@@ -3,9 +3,11 @@
 //! Registration and fitting are written against this type and never see the kernel that built it.
 
 pub mod factor;
+pub mod file;
 pub mod nystrom;
 pub mod pivoted_cholesky;
 pub mod posterior;
+pub mod prior;
 pub mod sum;
 
 use crate::error::{Error, Result};

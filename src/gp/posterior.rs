@@ -6,7 +6,7 @@
 //! conditioned as the noise goes to zero, where the posterior interpolates the landmarks.
 
 use super::LowRankGp;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::kernel::M3;
 use faer::linalg::solvers::{Llt, Solve};
 use faer::{Mat, Side};
@@ -228,4 +228,60 @@ impl LowRankGp {
         }
         out
     }
+}
+
+/// Observations pinning each reference landmark to the target landmark of the same id. Reference
+/// landmarks are placed at their closest surface point (barycentric in a triangle); the noise is
+/// the target's own covariance if its file gives one, else `noise` mm² isotropic. `path` names the
+/// target file in errors.
+pub fn landmark_observations(
+    gp: &LowRankGp,
+    reference: &[crate::landmarks::Landmark],
+    targets: &[crate::landmarks::Landmark],
+    noise: f64,
+    path: &std::path::Path,
+) -> Result<Vec<Observation>> {
+    let mut obs = Vec::new();
+    for t in targets {
+        let Some(r) = crate::landmarks::find(reference, &t.id) else {
+            return Err(Error::file(
+                path,
+                format!(
+                    "target landmark '{}' has no reference landmark of that id",
+                    t.id
+                ),
+            ));
+        };
+        let s = gp.reference.locate(r.point);
+        let q = s.point;
+        // The observed deformation moves the reference surface point to the target.
+        let value = [t.point[0] - q[0], t.point[1] - q[1], t.point[2] - q[2]];
+        obs.push(Observation {
+            at: s.vertices.into_iter().zip(s.weights).collect(),
+            value,
+            noise: t.noise.unwrap_or(isotropic(noise)),
+        });
+    }
+    if obs.is_empty() {
+        return Err(Error::file(path, "no landmarks"));
+    }
+    Ok(obs)
+}
+
+/// Mean distance (mm) between the observed values and a mean deformation at the observations.
+pub fn mean_residual(mean: &[f64], obs: &[Observation]) -> f64 {
+    obs.iter()
+        .map(|o| {
+            let mut d = 0.0;
+            for a in 0..3 {
+                let m: f64 =
+                    o.at.iter()
+                        .map(|&(v, w)| w * mean[3 * v as usize + a])
+                        .sum();
+                d += (m - o.value[a]).powi(2);
+            }
+            d.sqrt()
+        })
+        .sum::<f64>()
+        / obs.len() as f64
 }

@@ -5,7 +5,7 @@
 pub mod probe;
 
 /// Where a stage runs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Backend {
     /// The GPU if there is one, else the CPU twin.
     Auto,

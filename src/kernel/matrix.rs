@@ -1,8 +1,8 @@
 //! Kernel matrix blocks K[rows, cols] (3×3 per point pair), on the GPU from WGSL generated for the
 //! kernel tree, or on the CPU by its twin `block_cpu`. Both read the same per-point features.
 
-use crate::gpu::{self, Backend, Binding, Context};
 use crate::error::{Error, Result};
+use crate::gpu::{self, Backend, Binding, Context};
 use crate::kernel::{self, wgsl, Kernel, Point, M3};
 use rayon::prelude::*;
 
@@ -25,7 +25,6 @@ struct Device {
     tiles: Vec<(usize, usize, wgpu::Buffer)>,
     /// Largest output buffer of one dispatch.
     out_limit: u64,
-    fields: wgpu::Buffer,
 }
 
 /// A kernel on a fixed point set, ready to hand out blocks of its matrix.
@@ -61,19 +60,6 @@ impl KernelMatrix {
         tile_bytes: Option<u64>,
     ) -> Result<Self> {
         kernel.validate()?;
-        if let Some(nv) = kernel.n_vertices() {
-            if points
-                .iter()
-                .any(|p| p.vertex.is_some_and(|v| v as usize >= nv))
-            {
-                crate::bail!(
-                    "the kernel's deformation fields have {nv} vertices, fewer than the mesh"
-                );
-            }
-        }
-        if wgsl::count_sample_covariances(kernel) > 1 {
-            crate::bail!("a kernel may hold at most one sample-covariance part");
-        }
         let feat_len = kernel.feature_len();
         let feats = kernel::feature_matrix(kernel, points);
         let ctx = match backend {
@@ -102,7 +88,6 @@ impl KernelMatrix {
                     Binding::Uniform,
                     Binding::Read,
                     Binding::Read,
-                    Binding::Read,
                     Binding::ReadWrite,
                 ];
                 Some(Device {
@@ -110,7 +95,6 @@ impl KernelMatrix {
                     pipeline: ctx.pipeline(&shader_source(kernel), &bindings)?,
                     tiles,
                     out_limit: limit,
-                    fields: ctx.storage(&wgsl::fields_data(kernel))?,
                 })
             }
         };
@@ -206,7 +190,7 @@ impl KernelMatrix {
                 let o = d.ctx.output(bytes);
                 let data = d.ctx.run(
                     &d.pipeline,
-                    &[&params, tile_buf, &col_buf, &d.fields, &o],
+                    &[&params, tile_buf, &col_buf, &o],
                     [nr.div_ceil(64) as u32, cols.len() as u32, 1],
                     &o,
                     bytes,

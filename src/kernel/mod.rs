@@ -1,9 +1,10 @@
 //! Matrix-valued positive-definite kernels k(x, y) ∈ ℝ³ˣ³ as values with an algebra (scalismo's idea):
-//! sums, Hadamard products and positive scalings of Gaussian, cubic B-spline, spatially varying,
-//! mirror-symmetric and sample-covariance kernels.
+//! sums, Hadamard products and positive scalings of Gaussian, cubic B-spline, spatially varying and
+//! mirror-symmetric kernels. The sample-covariance (expression) part of a prior is low rank by
+//! construction and joins a prior's low-rank factor directly (`gp::sum`), not as a kernel.
 //!
 //! Evaluation is split in two so the CPU and GPU share one definition: `features` maps a point to a
-//! short vector (positions, B-spline basis windows, region weights, a vertex index), and `eval`
+//! short vector (positions, B-spline basis windows, region weights), and `eval`
 //! combines the features of x and y. The GPU stage (`kernel::matrix`) receives the features and
 //! runs WGSL generated from the same tree (`wgsl.rs`); `eval` here is its CPU twin.
 
@@ -42,71 +43,12 @@ pub enum Kernel {
         offset: f64,
         inner: Box<Kernel>,
     },
-    /// Sample covariance of deformation fields on the mesh vertices (eq. 16–17).
-    SampleCovariance(Arc<SampleFields>),
 }
 
-/// Deformation fields sampled on the N vertices, centred and scaled by 1/√(n−1), so the kernel is
-/// Σᵢ dᵢ(x) dᵢ(y)ᵀ. Stored field-major: `data[(i * n_vertices + v) * 3 + c]`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct SampleFields {
-    pub n_fields: usize,
-    pub n_vertices: usize,
-    pub data: Vec<f32>,
-}
-
-impl SampleFields {
-    /// From raw deformation fields (each 3N, interleaved): subtract their mean, scale by 1/√(n−1).
-    pub fn from_fields(fields: &[Vec<f64>]) -> Result<Self> {
-        let n = fields.len();
-        if n < 2 {
-            return Err(Error::msg(
-                "a sample-covariance kernel needs at least two deformation fields",
-            ));
-        }
-        let len = fields[0].len();
-        if !len.is_multiple_of(3) || fields.iter().any(|f| f.len() != len) {
-            return Err(Error::msg("deformation fields must all have 3·N entries"));
-        }
-        if fields.iter().flatten().any(|v| !v.is_finite()) {
-            return Err(Error::msg(
-                "deformation fields contain NaN or infinite values",
-            ));
-        }
-        let mut mean = vec![0.0; len];
-        for f in fields {
-            for (m, v) in mean.iter_mut().zip(f) {
-                *m += v / n as f64;
-            }
-        }
-        let s = 1.0 / ((n - 1) as f64).sqrt();
-        let data = fields
-            .iter()
-            .flat_map(|f| f.iter().zip(&mean).map(move |(v, m)| ((v - m) * s) as f32))
-            .collect();
-        Ok(SampleFields {
-            n_fields: n,
-            n_vertices: len / 3,
-            data,
-        })
-    }
-
-    fn at(&self, i: usize, v: usize) -> [f64; 3] {
-        let o = (i * self.n_vertices + v) * 3;
-        [
-            self.data[o] as f64,
-            self.data[o + 1] as f64,
-            self.data[o + 2] as f64,
-        ]
-    }
-}
-
-/// A point as a kernel sees it: where it is, and which vertex it is (None for points that are no
-/// vertex, such as a mirrored ȳ).
+/// A point as a kernel sees it.
 #[derive(Clone, Copy, Debug)]
 pub struct Point {
     pub p: [f64; 3],
-    pub vertex: Option<u32>,
 }
 
 impl std::ops::Add for Kernel {
@@ -233,29 +175,10 @@ impl Kernel {
                         "symmetry plane normal must have unit length, got {normal:?}"
                     ));
                 }
-                if inner.needs_vertex() {
-                    return bad("a symmetric kernel cannot contain a sample-covariance kernel: the mirrored point is no vertex".into());
-                }
                 inner.validate()?;
-            }
-            Kernel::SampleCovariance(f) => {
-                if f.data.len() != f.n_fields * f.n_vertices * 3 {
-                    return bad("sample-covariance fields have the wrong length".into());
-                }
             }
         }
         Ok(())
-    }
-
-    fn needs_vertex(&self) -> bool {
-        match self {
-            Kernel::Gaussian { .. } | Kernel::BSpline { .. } => false,
-            Kernel::Scaled(_, k) | Kernel::Weighted(_, k) => k.needs_vertex(),
-            Kernel::Symmetric { inner, .. } => inner.needs_vertex(),
-            Kernel::Sum(ks) => ks.iter().any(Kernel::needs_vertex),
-            Kernel::Product(a, b) => a.needs_vertex() || b.needs_vertex(),
-            Kernel::SampleCovariance(_) => true,
-        }
     }
 
     /// Whether every k(x, y) is diagonal, so the 3N×3N matrix splits into three N×N blocks.
@@ -268,19 +191,6 @@ impl Kernel {
             Kernel::Symmetric { normal, inner, .. } => {
                 inner.is_diagonal() && normal.iter().filter(|v| **v != 0.0).count() == 1
             }
-            Kernel::SampleCovariance(_) => false,
-        }
-    }
-
-    /// The vertex count a kernel is tied to, if it holds per-vertex data.
-    pub fn n_vertices(&self) -> Option<usize> {
-        match self {
-            Kernel::Gaussian { .. } | Kernel::BSpline { .. } => None,
-            Kernel::Scaled(_, k) | Kernel::Weighted(_, k) => k.n_vertices(),
-            Kernel::Symmetric { inner, .. } => inner.n_vertices(),
-            Kernel::Sum(ks) => ks.iter().find_map(Kernel::n_vertices),
-            Kernel::Product(a, b) => a.n_vertices().or(b.n_vertices()),
-            Kernel::SampleCovariance(f) => Some(f.n_vertices),
         }
     }
 
@@ -293,7 +203,6 @@ impl Kernel {
             Kernel::Product(a, b) => a.feature_len() + b.feature_len(),
             Kernel::Weighted(_, k) => 1 + k.feature_len(),
             Kernel::Symmetric { inner, .. } => 2 * inner.feature_len(),
-            Kernel::SampleCovariance(_) => 1,
         }
     }
 
@@ -328,12 +237,10 @@ impl Kernel {
                 inner.features(
                     Point {
                         p: mirror(x.p, *normal, *offset),
-                        vertex: None,
                     },
                     out,
                 );
             }
-            Kernel::SampleCovariance(_) => out.push(x.vertex.map_or(-1.0, |v| v as f64)),
         }
     }
 
@@ -383,22 +290,6 @@ impl Kernel {
                 let mirrored = matmul(reflection(*normal), inner.eval(&fx[..n], &fy[n..]));
                 zip(direct, mirrored, |a, b| a + b)
             }
-            Kernel::SampleCovariance(f) => {
-                let mut acc = [[0.0; 3]; 3];
-                if fx[0] < 0.0 || fy[0] < 0.0 {
-                    return acc;
-                }
-                let (vx, vy) = (fx[0] as usize, fy[0] as usize);
-                for i in 0..f.n_fields {
-                    let (a, b) = (f.at(i, vx), f.at(i, vy));
-                    for (r, row) in acc.iter_mut().enumerate() {
-                        for (c, e) in row.iter_mut().enumerate() {
-                            *e += a[r] * b[c];
-                        }
-                    }
-                }
-                acc
-            }
         }
     }
 
@@ -432,7 +323,6 @@ impl Kernel {
             } => {
                 format!("sym(n={normal:?}, c={offset}; {})", inner.describe())
             }
-            Kernel::SampleCovariance(f) => format!("ssm({} fields)", f.n_fields),
         }
     }
 }
@@ -472,12 +362,5 @@ pub fn feature_matrix(k: &Kernel, points: &[Point]) -> Vec<f64> {
 
 /// Vertices as kernel points.
 pub fn vertex_points(positions: &[[f64; 3]]) -> Vec<Point> {
-    positions
-        .iter()
-        .enumerate()
-        .map(|(i, &p)| Point {
-            p,
-            vertex: Some(i as u32),
-        })
-        .collect()
+    positions.iter().map(|&p| Point { p }).collect()
 }

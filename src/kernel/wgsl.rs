@@ -103,51 +103,8 @@ impl Gen {
                     mat_lit(super::reflection(*normal))
                 )
             }
-            Kernel::SampleCovariance(f) => format!(
-                "  let ix = fx(ox);\n  let iy = fy(oy);\n  var acc = mat3x3<f32>();\n  if (ix < 0.0 || iy < 0.0) {{ return acc; }}\n  let vx = u32(ix);\n  let vy = u32(iy);\n  for (var i = 0u; i < {nf}u; i++) {{\n    let a = (i * {nv}u + vx) * 3u;\n    let b = (i * {nv}u + vy) * 3u;\n    let u = vec3<f32>(fields[a], fields[a + 1u], fields[a + 2u]);\n    let v = vec3<f32>(fields[b], fields[b + 1u], fields[b + 2u]);\n    acc += mat3x3<f32>(u * v.x, u * v.y, u * v.z);\n  }}\n  return acc;",
-                nf = f.n_fields,
-                nv = f.n_vertices
-            ),
         };
         self.emit(&name, &body);
         name
-    }
-}
-
-/// The sample-covariance data the shader's `fields` binding must hold (empty if none).
-pub fn fields_data(k: &Kernel) -> Vec<f32> {
-    match k {
-        Kernel::SampleCovariance(f) => f.data.clone(),
-        Kernel::Scaled(_, k) | Kernel::Weighted(_, k) => fields_data(k),
-        Kernel::Symmetric { inner, .. } => fields_data(inner),
-        Kernel::Sum(ks) => {
-            let found: Vec<_> = ks
-                .iter()
-                .map(fields_data)
-                .filter(|d| !d.is_empty())
-                .collect();
-            found.into_iter().next().unwrap_or_default()
-        }
-        Kernel::Product(a, b) => {
-            let d = fields_data(a);
-            if d.is_empty() {
-                fields_data(b)
-            } else {
-                d
-            }
-        }
-        Kernel::Gaussian { .. } | Kernel::BSpline { .. } => Vec::new(),
-    }
-}
-
-/// How many distinct sample-covariance kernels a tree holds; the shader binds at most one.
-pub fn count_sample_covariances(k: &Kernel) -> usize {
-    match k {
-        Kernel::SampleCovariance(_) => 1,
-        Kernel::Scaled(_, k) | Kernel::Weighted(_, k) => count_sample_covariances(k),
-        Kernel::Symmetric { inner, .. } => count_sample_covariances(inner),
-        Kernel::Sum(ks) => ks.iter().map(count_sample_covariances).sum(),
-        Kernel::Product(a, b) => count_sample_covariances(a) + count_sample_covariances(b),
-        Kernel::Gaussian { .. } | Kernel::BSpline { .. } => 0,
     }
 }

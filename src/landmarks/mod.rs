@@ -7,6 +7,7 @@
 //! duplicate ids, so that matching landmarks by id is never ambiguous.
 
 mod csv;
+pub mod ids;
 mod ljson;
 mod pts;
 mod scalismo_json;

@@ -1,7 +1,8 @@
 //! Exact point–triangle closest point (Ericson, Real-Time Collision Detection, 5.1.5) and a
 //! brute-force closest point on a mesh.
 
-use super::{add, dot, scale, sub, TriangleMesh};
+use super::TriangleMesh;
+use crate::vec3::{add, dot, scale, sub};
 
 /// Closest point to `p` on triangle (a, b, c) and its barycentric coordinates (weights of a,
 /// b, c; they sum to 1). Works on degenerate triangles too: a sliver or a point is treated
@@ -100,4 +101,28 @@ pub(super) fn closest_point(mesh: &TriangleMesh, p: [f64; 3]) -> ([f64; 3], u32,
     }
     best.2 = best_d2.sqrt();
     best
+}
+
+/// Where a point lands on a surface: the closest surface point, its triangle's vertices and their
+/// barycentric weights there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SurfacePoint {
+    pub point: [f64; 3],
+    pub vertices: [u32; 3],
+    pub weights: [f64; 3],
+}
+
+impl TriangleMesh {
+    /// The closest surface point to `p`, as a point of one triangle (brute force over triangles).
+    pub fn locate(&self, p: [f64; 3]) -> SurfacePoint {
+        let (_, t, _) = self.closest_point(p);
+        let tri = self.triangles[t as usize];
+        let [a, b, c] = tri.map(|v| self.positions[v as usize]);
+        let (point, weights) = point_triangle_closest(p, a, b, c);
+        SurfacePoint {
+            point,
+            vertices: tri,
+            weights,
+        }
+    }
 }

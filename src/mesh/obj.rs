@@ -6,9 +6,12 @@
 //! skipped; all objects and groups share one vertex list, so they are simply concatenated.
 
 use super::TriangleMesh;
+use crate::error::{Error, Result};
 use std::fmt::Write as _;
+use std::io::BufRead;
+use std::path::Path;
 
-pub(super) fn parse(bytes: &[u8]) -> Result<TriangleMesh, String> {
+pub(super) fn parse(bytes: &[u8]) -> std::result::Result<TriangleMesh, String> {
     let text = String::from_utf8_lossy(bytes);
     let mut positions: Vec<[f64; 3]> = Vec::new();
     let mut colors: Vec<Option<[f32; 4]>> = Vec::new();
@@ -40,34 +43,7 @@ pub(super) fn parse(bytes: &[u8]) -> Result<TriangleMesh, String> {
         match words.next() {
             Some("v") => {
                 let vals: Vec<&str> = words.collect();
-                let coord = |i: usize| -> Result<f64, String> {
-                    vals[i]
-                        .parse::<f64>()
-                        .map_err(|_| at(&format!("malformed coordinate '{}'", vals[i])))
-                };
-                let colour = |i: usize| -> Result<f32, String> {
-                    vals[i]
-                        .parse::<f32>()
-                        .map_err(|_| at(&format!("malformed colour '{}'", vals[i])))
-                };
-                if !matches!(vals.len(), 3 | 4 | 6 | 7) {
-                    return Err(at(&format!(
-                        "vertex has {} values; expected x y z, x y z w, x y z r g b or x y z r g b a",
-                        vals.len()
-                    )));
-                }
-                let mut p = [coord(0)?, coord(1)?, coord(2)?];
-                let mut c = None;
-                if vals.len() == 4 {
-                    let w = coord(3)?;
-                    if w == 0.0 {
-                        return Err(at("vertex has homogeneous weight w = 0"));
-                    }
-                    p = p.map(|x| x / w);
-                } else if vals.len() >= 6 {
-                    let a = if vals.len() == 7 { colour(6)? } else { 1.0 };
-                    c = Some([colour(3)?, colour(4)?, colour(5)?, a]);
-                }
+                let (p, c) = vertex(&vals).map_err(|e| at(&e))?;
                 positions.push(p);
                 colors.push(c);
             }
@@ -113,8 +89,78 @@ pub(super) fn parse(bytes: &[u8]) -> Result<TriangleMesh, String> {
     })
 }
 
+/// The values of a `v` line: x y z, x y z w, x y z r g b or x y z r g b a.
+fn vertex(vals: &[&str]) -> std::result::Result<([f64; 3], Option<[f32; 4]>), String> {
+    let coord = |i: usize| -> std::result::Result<f64, String> {
+        vals[i]
+            .parse::<f64>()
+            .map_err(|_| format!("malformed coordinate '{}'", vals[i]))
+    };
+    let colour = |i: usize| -> std::result::Result<f32, String> {
+        vals[i]
+            .parse::<f32>()
+            .map_err(|_| format!("malformed colour '{}'", vals[i]))
+    };
+    if !matches!(vals.len(), 3 | 4 | 6 | 7) {
+        return Err(format!(
+            "vertex has {} values; expected x y z, x y z w, x y z r g b or x y z r g b a",
+            vals.len()
+        ));
+    }
+    let mut p = [coord(0)?, coord(1)?, coord(2)?];
+    let mut c = None;
+    if vals.len() == 4 {
+        let w = coord(3)?;
+        if w == 0.0 {
+            return Err("vertex has homogeneous weight w = 0".into());
+        }
+        p = p.map(|x| x / w);
+    } else if vals.len() >= 6 {
+        let a = if vals.len() == 7 { colour(6)? } else { 1.0 };
+        c = Some([colour(3)?, colour(4)?, colour(5)?, a]);
+    }
+    Ok((p, c))
+}
+
+/// The first `k` vertex positions of an OBJ file, streamed: the rest of the file is not read.
+/// Rig files such as ICT FaceKit's keep the face area first, so loading a hundred of them this
+/// way takes a fraction of a second. Continued lines are not supported here.
+pub fn read_vertex_prefix(path: &Path, k: usize) -> Result<Vec<[f64; 3]>> {
+    let f = std::fs::File::open(path).map_err(|e| Error::file(path, e))?;
+    let mut r = std::io::BufReader::with_capacity(1 << 16, f);
+    let mut out = Vec::with_capacity(k);
+    let mut line = Vec::new();
+    let mut line_no = 0usize;
+    while out.len() < k {
+        line.clear();
+        line_no += 1;
+        if r.read_until(b'\n', &mut line)
+            .map_err(|e| Error::file(path, e))?
+            == 0
+        {
+            return Err(Error::file(
+                path,
+                format!("has only {} vertices; {k} are needed", out.len()),
+            ));
+        }
+        if !line.starts_with(b"v ") && !line.starts_with(b"v\t") {
+            continue;
+        }
+        let at = |e: String| Error::file(path, format!("line {line_no}: {e}"));
+        let text = std::str::from_utf8(&line).map_err(|_| at("not UTF-8 text".into()))?;
+        let text = text.split('#').next().unwrap_or("");
+        let vals: Vec<&str> = text.split_whitespace().skip(1).collect();
+        let (p, _) = vertex(&vals).map_err(at)?;
+        if p.iter().any(|v| !v.is_finite()) {
+            return Err(at(format!("vertex '{}' is not finite", text.trim())));
+        }
+        out.push(p);
+    }
+    Ok(out)
+}
+
 /// `v`, `v/vt`, `v//vn` or `v/vt/vn`, 1-based, or negative = relative to the vertices so far.
-fn vertex_ref(word: &str, defined: usize) -> Result<u32, String> {
+fn vertex_ref(word: &str, defined: usize) -> std::result::Result<u32, String> {
     let v = word.split('/').next().unwrap_or("");
     let i: i64 = v
         .parse()

@@ -1,6 +1,7 @@
 //! Area-weighted uniform sampling of a mesh surface.
 
-use super::{add, scale, sub, TriangleMesh};
+use super::TriangleMesh;
+use crate::vec3::{add, scale, sub};
 
 pub(super) fn sample_surface(
     mesh: &TriangleMesh,

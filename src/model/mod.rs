@@ -1,3 +1,1 @@
 //! Statistical models of shape and colour, and the files they live in.
-
-

@@ -2,18 +2,20 @@
 //! schedule of L-BFGS levels with decreasing regularisation, outlier and hole rejection, and
 //! line-landmark posteriors recomputed before every level.
 
-use crate::closest_point::Target;
 use super::lbfgs;
 use super::lines::{closest_on_polyline, Lines};
 use super::objective::{evaluate, ModelPoints, Surface};
 use super::schedule::{default_levels, ibug_landmark_noise, Level};
+use crate::closest_point::gpu::ClosestPointGpu;
+use crate::closest_point::Target;
 use crate::error::{Error, Result};
 use crate::gp::posterior::{isotropic, CoefficientPosterior, Observation};
 use crate::gp::LowRankGp;
-use crate::closest_point::gpu::ClosestPointGpu;
+use crate::kernel::M3;
 use crate::landmarks::Landmark;
-use crate::mesh::{point_triangle_closest, TriangleMesh};
-use crate::reference::{apply, similarity, Similarity};
+use crate::mesh::TriangleMesh;
+use crate::similarity::{apply, invert, similarity, transform_covariance, Similarity};
+use crate::stats::percentile;
 use rand::seq::index::sample;
 use rand::SeedableRng;
 use serde::Serialize;
@@ -97,37 +99,19 @@ pub struct Registration {
     pub report: Report,
 }
 
-fn invert(s: &Similarity) -> Similarity {
-    let (r, sc, t) = s;
-    let mut rt = [[0.0; 3]; 3];
-    for a in 0..3 {
-        for b in 0..3 {
-            rt[a][b] = r[b][a];
-        }
-    }
-    let inv = 1.0 / sc;
-    let mut ti = [0.0; 3];
-    for a in 0..3 {
-        ti[a] = -inv * (0..3).map(|b| rt[a][b] * t[b]).sum::<f64>();
-    }
-    (rt, inv, ti)
-}
-
-fn percentile(mut v: Vec<f64>, p: f64) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    v[((v.len() - 1) as f64 * p).round() as usize]
-}
-
 /// Reference landmark → (barycentric location on the reference surface, surface point).
 fn locate(reference: &TriangleMesh, p: [f64; 3]) -> (Vec<(u32, f64)>, [f64; 3]) {
-    let (_, tri, _) = reference.closest_point(p);
-    let [a, b, c] = reference.triangles[tri as usize];
-    let pos = &reference.positions;
-    let (q, w) = point_triangle_closest(p, pos[a as usize], pos[b as usize], pos[c as usize]);
-    (vec![(a, w[0]), (b, w[1]), (c, w[2])], q)
+    let s = reference.locate(p);
+    (s.vertices.into_iter().zip(s.weights).collect(), s.point)
+}
+
+/// The noise of a target landmark in the reference frame: the file's own covariance carried
+/// through the alignment, else the schedule's default for its id.
+fn landmark_noise(target: &Landmark, to_ref: &Similarity, default: fn(&str) -> f64) -> M3 {
+    match target.noise {
+        Some(c) => transform_covariance(to_ref, &c),
+        None => isotropic(default(&target.id)),
+    }
 }
 
 pub fn register(input: &Input, opts: &Options) -> Result<Registration> {
@@ -179,11 +163,10 @@ pub fn register_with_progress(
     for (r, t) in &pairs {
         let (at, q) = locate(&gp.reference, r.point);
         let y = apply(&to_ref, t.point);
-        let var = (opts.landmark_noise)(&r.id);
         landmark_obs.push(Observation {
             at,
             value: [y[0] - q[0], y[1] - q[1], y[2] - q[2]],
-            noise: isotropic(var),
+            noise: landmark_noise(t, &to_ref, opts.landmark_noise),
         });
     }
 

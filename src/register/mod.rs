@@ -3,6 +3,8 @@
 //! decreasing regularisation with outlier and hole rejection.
 
 pub mod algorithm;
+pub mod batch;
+pub mod expressions;
 pub mod huber;
 pub mod lbfgs;
 pub mod lines;

@@ -3,12 +3,12 @@
 //! yᵢ(α) = x̄ᵢ + Σₖ √λₖ φₖ(xᵢ) αₖ. The distance to a surface has gradient (y − CP(y))/d almost
 //! everywhere, so value and gradient are exact for the closest points found at each evaluation.
 
-use crate::closest_point::{Closest, Target};
 use super::huber::huber;
+use crate::closest_point::gpu::{closest_all_auto, ClosestPointGpu};
+use crate::closest_point::{Closest, Target};
 use crate::error::Result;
 use crate::gp::posterior::CoefficientPosterior;
 use crate::gp::LowRankGp;
-use crate::closest_point::gpu::{closest_all_auto, ClosestPointGpu};
 use rayon::prelude::*;
 
 /// The model restricted to the vertices the data term uses, basis rows pre-scaled by √λ.

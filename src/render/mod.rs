@@ -1,2 +1,5 @@
-//! Rendering: a small CPU preview rasterizer for looking at meshes as PNG contact sheets.
+//! Rendering for people: a small CPU preview rasterizer for PNG contact sheets and comparison
+//! pictures, and the distance colour map.
+pub mod colormap;
+pub mod pictures;
 pub mod preview;

@@ -11,7 +11,7 @@ use crate::render3d::MeshView;
 use crate::scene::{Item, Scene, GREY};
 use eframe::egui_wgpu::RenderState;
 use egui::{Color32, ColorImage, Key, Modifiers, Pos2, Rect, Sense, Vec2};
-use facemorph::cli::pictures::heat;
+use facemorph::render::colormap::heat;
 use rand::rngs::StdRng;
 use rand::SeedableRng;
 use std::path::{Path, PathBuf};

@@ -6,8 +6,8 @@
 //! mesh, shown with the landmarks of a file beside it with the same stem, if any; a directory
 //! with `fit.json` is a fit of a model to a photo ([`facemorph::fit::result`]).
 
-use facemorph::cli::files;
 use facemorph::fit::result::{self as fit, FitFolder};
+use facemorph::gp::file as files;
 use facemorph::gp::LowRankGp;
 use facemorph::landmarks::{self, Landmark};
 use facemorph::mesh::TriangleMesh;

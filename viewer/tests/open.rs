@@ -131,8 +131,8 @@ fn opens_a_bfm_2017_layout_with_expression_and_colour() {
     // A /color part that does not match /shape is refused with a message naming it.
     let bad = f.path("bad-bfm.h5");
     let file = facemorph::statismo::create_file(&bad).unwrap();
-    let shape = facemorph::cli::files::into_statismo(common::small_gp(24, 4), Default::default());
-    let small = facemorph::cli::files::into_statismo(common::small_gp(10, 4), Default::default());
+    let shape = facemorph::gp::file::into_statismo(common::small_gp(24, 4), Default::default());
+    let small = facemorph::gp::file::into_statismo(common::small_gp(10, 4), Default::default());
     facemorph::statismo::write_in_group(&file, "shape", &shape).unwrap();
     facemorph::statismo::write_in_group(&file, "color", &small).unwrap();
     drop(file);

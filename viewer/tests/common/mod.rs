@@ -1,8 +1,8 @@
 //! Small files of every kind the viewer opens, written with the library's own writers.
 #![allow(dead_code)]
 
-use facemorph::cli::files::{into_statismo, write_gp};
 use facemorph::fit::result::{self as fit, FitLandmark, FitResult, Trace};
+use facemorph::gp::file::{into_statismo, write_gp};
 use facemorph::gp::LowRankGp;
 use facemorph::landmarks::{self, Landmark};
 use facemorph::mesh::TriangleMesh;

@@ -3,9 +3,12 @@
 //! y up, z out of the face.
 
 use crate::error::{Error, Result};
-use crate::landmarks::Landmark;
+use crate::landmarks::{self, Landmark};
 use crate::mesh::TriangleMesh;
-use faer::Mat;
+use crate::output::write_atomic;
+use crate::similarity::{apply, similarity, Similarity};
+use crate::vec3::{cross, dot, sub};
+use std::path::{Path, PathBuf};
 
 /// iBUG 68-point mirror partners (the left/right swap of each landmark).
 pub fn ibug68_mirror() -> [usize; 68] {
@@ -50,83 +53,6 @@ pub fn ibug68_mirror() -> [usize; 68] {
     m
 }
 
-pub type Similarity = ([[f64; 3]; 3], f64, [f64; 3]);
-
-/// Least-squares similarity (Umeyama 1991): x ↦ s·R·x + t mapping `from` onto `to`.
-pub fn similarity(from: &[[f64; 3]], to: &[[f64; 3]]) -> Result<Similarity> {
-    if from.len() != to.len() || from.len() < 3 {
-        return Err(Error::msg(
-            "a similarity needs at least three corresponding points",
-        ));
-    }
-    let n = from.len() as f64;
-    let mean = |p: &[[f64; 3]]| {
-        let mut m = [0.0; 3];
-        for q in p {
-            for a in 0..3 {
-                m[a] += q[a] / n;
-            }
-        }
-        m
-    };
-    let (mf, mt) = (mean(from), mean(to));
-    let mut cov = Mat::<f64>::zeros(3, 3);
-    let mut var = 0.0;
-    for (f, t) in from.iter().zip(to) {
-        for a in 0..3 {
-            var += (f[a] - mf[a]).powi(2) / n;
-            for b in 0..3 {
-                cov[(a, b)] += (t[a] - mt[a]) * (f[b] - mf[b]) / n;
-            }
-        }
-    }
-    let svd = cov
-        .svd()
-        .map_err(|_| Error::msg("similarity: SVD failed"))?;
-    let (u, v, s) = (svd.U(), svd.V(), svd.S().column_vector());
-    let det = |m: faer::MatRef<f64>| {
-        m[(0, 0)] * (m[(1, 1)] * m[(2, 2)] - m[(1, 2)] * m[(2, 1)])
-            - m[(0, 1)] * (m[(1, 0)] * m[(2, 2)] - m[(1, 2)] * m[(2, 0)])
-            + m[(0, 2)] * (m[(1, 0)] * m[(2, 1)] - m[(1, 1)] * m[(2, 0)])
-    };
-    let sign = if det(u) * det(v) < 0.0 { -1.0 } else { 1.0 };
-    let d = [1.0, 1.0, sign];
-    let mut r = [[0.0; 3]; 3];
-    for (a, row) in r.iter_mut().enumerate() {
-        for (b, e) in row.iter_mut().enumerate() {
-            *e = (0..3).map(|k| u[(a, k)] * d[k] * v[(b, k)]).sum();
-        }
-    }
-    let scale = (s[0] + s[1] + sign * s[2]) / var;
-    let mut t = [0.0; 3];
-    for a in 0..3 {
-        t[a] = mt[a] - scale * (0..3).map(|b| r[a][b] * mf[b]).sum::<f64>();
-    }
-    Ok((r, scale, t))
-}
-
-pub fn apply(sim: &Similarity, p: [f64; 3]) -> [f64; 3] {
-    let (r, s, t) = sim;
-    let mut o = [0.0; 3];
-    for a in 0..3 {
-        o[a] = s * (0..3).map(|b| r[a][b] * p[b]).sum::<f64>() + t[a];
-    }
-    o
-}
-
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
 fn unit(a: [f64; 3]) -> [f64; 3] {
     let l = dot(a, a).sqrt();
     [a[0] / l, a[1] / l, a[2] / l]
@@ -245,4 +171,50 @@ pub fn james_to_ibug() -> Vec<usize> {
         .chain(23..29)
         .chain(48..68)
         .collect()
+}
+
+/// The example reference: a template face and its 68 iBUG landmarks, scaled to the size of a real
+/// face's 68 landmarks (`size_from`, menpo's label order) and put in the prior's frame.
+pub struct Prepared {
+    pub mesh: TriangleMesh,
+    pub landmarks: Vec<Landmark>,
+    /// Mean distance between mirrored landmark pairs after normalisation (mm).
+    pub asymmetry: f64,
+}
+
+pub fn prepare(template: &Path, template_landmarks: &Path, size_from: &Path) -> Result<Prepared> {
+    let mesh = TriangleMesh::read(template)?;
+    let lms = landmarks::read(template_landmarks)?;
+    if lms.len() != 68 {
+        return Err(Error::file(
+            template_landmarks,
+            format!("expected the 68 iBUG landmarks, found {}", lms.len()),
+        ));
+    }
+    let james = landmarks::read(size_from)?;
+    if james.len() != 68 {
+        return Err(Error::file(
+            size_from,
+            format!("expected 68 landmarks, found {}", james.len()),
+        ));
+    }
+    let order = james_to_ibug();
+    let target: Vec<[f64; 3]> = order.iter().map(|&i| james[i].point).collect();
+    let (mesh, landmarks) = normalise(&mesh, &lms, &target)?;
+    let pts: Vec<[f64; 3]> = landmarks.iter().map(|x| x.point).collect();
+    Ok(Prepared {
+        mesh,
+        asymmetry: asymmetry(&pts),
+        landmarks,
+    })
+}
+
+/// `DIR/reference.ply` and `DIR/reference.json`; returns their paths.
+pub fn write(p: &Prepared, dir: &Path) -> Result<(PathBuf, PathBuf)> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, e))?;
+    let mp = dir.join("reference.ply");
+    let lp = dir.join("reference.json");
+    write_atomic(&mp, |t| p.mesh.write(t))?;
+    write_atomic(&lp, |t| landmarks::write(t, &p.landmarks))?;
+    Ok((mp, lp))
 }

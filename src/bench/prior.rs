@@ -1,0 +1,66 @@
+//! The face prior to a fixed rank at a given vertex count (decimated from the reference).
+
+use crate::error::Result;
+use crate::gp::prior::{self, Method, Options};
+use crate::gpu::Backend;
+use crate::mesh::{decimate, TriangleMesh};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// What the prior benchmarks build.
+#[derive(Clone, Debug)]
+pub struct Setup {
+    pub reference: PathBuf,
+    pub landmarks: Option<PathBuf>,
+    pub config: PathBuf,
+    pub rank: usize,
+}
+
+impl Setup {
+    /// Pivoted Cholesky to the rank on `reference`.
+    pub fn options(&self, reference: PathBuf, backend: Backend) -> Options {
+        Options {
+            reference,
+            landmarks: self.landmarks.clone(),
+            config: self.config.clone(),
+            rank: self.rank,
+            variance: None,
+            method: Method::PivotedCholesky,
+            inducing: None,
+            backend,
+            expressions: None,
+        }
+    }
+}
+
+pub struct Run {
+    pub vertices: usize,
+    pub rank: usize,
+    pub seconds: f64,
+    pub peak_mib: f64,
+    pub captured: f64,
+    pub backend: String,
+}
+
+/// Builds the prior on the reference decimated to `size` vertices.
+pub fn measure(s: &Setup, size: usize, backend: Backend) -> Result<Run> {
+    let full = TriangleMesh::read(&s.reference)?;
+    let mesh = decimate::to_vertex_count(&full, size);
+    let tmp = tempfile::Builder::new()
+        .prefix("facemorph-bench-")
+        .suffix(".ply")
+        .tempfile()
+        .map_err(|e| crate::Error::msg(format!("temporary file: {e}")))?;
+    mesh.write(tmp.path())?;
+    let o = s.options(tmp.path().to_path_buf(), backend);
+    let t = Instant::now();
+    let built = prior::build(&o, |_| {})?;
+    Ok(Run {
+        vertices: built.gp.n_points(),
+        rank: built.report.rank,
+        seconds: t.elapsed().as_secs_f64(),
+        peak_mib: super::peak_rss_mib(),
+        captured: built.report.captured_fraction,
+        backend: built.report.backend,
+    })
+}

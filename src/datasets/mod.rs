@@ -1,0 +1,5 @@
+//! Faces to work with: the example reference prepared from the menpo3d template, and synthetic
+//! targets with known truth from the ICT FaceKit model.
+
+pub mod ict;
+pub mod reference;
