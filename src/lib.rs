@@ -9,16 +9,17 @@
 //! `crate::` path in `src/` against it.
 //!
 //! ```text
-//! layer 1: error vec3 stats output similarity
-//! layer 2: gpu
-//! layer 3: mesh
-//! layer 4: landmarks statismo
-//! layer 5: kernel closest_point render
-//! layer 6: gp
-//! layer 7: register
-//! layer 8: model eval datasets
-//! layer 9: fit
-//! layer 10: bench
+//! layer 1: error
+//! layer 2: vec3 stats output similarity
+//! layer 3: gpu
+//! layer 4: mesh
+//! layer 5: landmarks statismo
+//! layer 6: kernel closest_point render
+//! layer 7: gp
+//! layer 8: register
+//! layer 9: model eval datasets
+//! layer 10: fit
+//! layer 11: bench
 //! ```
 //!
 //! `gpu` is the device only; each GPU stage lives in its stage's module beside its CPU twin
