@@ -6,8 +6,8 @@
 mod common;
 
 use facemorph::closest_point::gpu::{closest_all_auto, ClosestPointGpu, GpuOptions};
+use facemorph::closest_point::{Closest, SurfaceIndex};
 use facemorph::mesh::TriangleMesh;
-use facemorph::closest_point::{Closest, Target};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
@@ -103,7 +103,7 @@ fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
 /// Host traversal == brute force (1e-9), and on a GPU: shader == host (f32 tolerance), the shader's
 /// triangle is a nearest one, and the refined `closest_all_auto` answers == host.
 fn compare_all(mesh: &TriangleMesh, name: &str, n: usize) {
-    let target = Target::new(mesh).expect("target");
+    let target = SurfaceIndex::new(mesh).expect("target");
     let qs = queries(mesh, n, 42);
     let t = Instant::now();
     let brute: Vec<([f64; 3], u32, f64)> = qs.par_iter().map(|&p| mesh.closest_point(p)).collect();
@@ -232,7 +232,7 @@ fn real_scans_match_brute_force_and_gpu() {
 #[test]
 fn non_finite_queries_find_no_triangle() {
     let mesh = common::symmetric_grid(10, 80.0);
-    let target = Target::new(&mesh).unwrap();
+    let target = SurfaceIndex::new(&mesh).unwrap();
     let nan = target.closest([f64::NAN, 0.0, 0.0]);
     assert_eq!(nan.triangle, u32::MAX);
     assert!(nan.distance.is_nan());
@@ -258,7 +258,9 @@ fn non_finite_queries_find_no_triangle() {
 #[test]
 fn mesh_without_triangles_is_an_error() {
     let empty = TriangleMesh::new(vec![[0.0; 3], [1.0, 0.0, 0.0]], vec![]).unwrap();
-    let err = Target::new(&empty).err().expect("no triangles must fail");
+    let err = SurfaceIndex::new(&empty)
+        .err()
+        .expect("no triangles must fail");
     assert!(err.to_string().contains("no triangles"), "{err}");
 }
 
@@ -275,7 +277,7 @@ fn brute_vertex_boundary_distance(mesh: &TriangleMesh) -> Vec<f64> {
         .collect()
 }
 
-fn check_boundary_distance(target: &Target, brute: &[f64], c: &Closest) {
+fn check_boundary_distance(target: &SurfaceIndex, brute: &[f64], c: &Closest) {
     let tri = target.mesh().triangles[c.triangle as usize];
     let expect: f64 = (0..3).map(|k| c.bary[k] * brute[tri[k] as usize]).sum();
     assert!(
@@ -290,7 +292,7 @@ fn boundary_flags_and_distances_on_an_open_grid() {
     let n = 41;
     let hw = 80.0;
     let mesh = common::symmetric_grid(n, hw);
-    let target = Target::new(&mesh).unwrap();
+    let target = SurfaceIndex::new(&mesh).unwrap();
     assert!(target.has_boundary());
     let brute = brute_vertex_boundary_distance(&mesh);
     for (a, b) in target.vertex_boundary_distance().iter().zip(&brute) {
@@ -380,7 +382,7 @@ fn holes_are_boundary_and_closed_meshes_have_none() {
         })
         .collect();
     let holed = TriangleMesh::new(full.positions.clone(), triangles).unwrap();
-    let target = Target::new(&holed).unwrap();
+    let target = SurfaceIndex::new(&holed).unwrap();
     let brute = brute_vertex_boundary_distance(&holed);
     let c = target.closest([0.0, 0.0, 60.0]);
     assert!(c.on_boundary && c.boundary_distance == 0.0, "{c:?}");
@@ -391,7 +393,7 @@ fn holes_are_boundary_and_closed_meshes_have_none() {
     assert!((c.boundary_distance - 8.0).abs() < 1.0, "{c:?}");
 
     let ball = sphere([0.0; 3], 50.0, 20, 30);
-    let target = Target::new(&ball).unwrap();
+    let target = SurfaceIndex::new(&ball).unwrap();
     assert!(!target.has_boundary());
     for p in queries(&ball, 500, 3) {
         let c = target.closest(p);
@@ -406,7 +408,7 @@ fn visit_cap_and_tiling_fall_back_to_the_host() {
         return;
     }
     let mesh = common::symmetric_grid(60, 80.0);
-    let target = Target::new(&mesh).unwrap();
+    let target = SurfaceIndex::new(&mesh).unwrap();
     let qs = queries(&mesh, 3000, 9);
     let cpu = target.closest_all(&qs);
     for cap in [0, 3, 40] {
@@ -475,7 +477,7 @@ fn timing_50k_queries() {
     }
     for (name, mesh) in meshes {
         let t = Instant::now();
-        let target = Target::new(&mesh).unwrap();
+        let target = SurfaceIndex::new(&mesh).unwrap();
         let t_build = t.elapsed();
         let mut rng = StdRng::seed_from_u64(1);
         let noise = Normal::new(0.0, 2.0).unwrap();

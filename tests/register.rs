@@ -124,7 +124,7 @@ fn drops_holes_and_outlier_spikes() {
     )
     .unwrap();
     // Distance of each registered vertex to the true (complete, spike-free) surface.
-    let truth_surface = facemorph::closest_point::Target::new(&truth).unwrap();
+    let truth_surface = facemorph::closest_point::SurfaceIndex::new(&truth).unwrap();
     let err: Vec<f64> = truth_surface
         .closest_all(&r.mesh.positions)
         .iter()

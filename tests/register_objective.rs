@@ -6,9 +6,9 @@ use facemorph::gp::posterior::{isotropic, Observation};
 use facemorph::gp::{LowRankGp, Stop};
 use facemorph::gpu::Backend;
 use facemorph::kernel::Kernel;
-use facemorph::closest_point::Target;
+use facemorph::closest_point::{ClosestPoints, SurfaceIndex};
 use facemorph::register::huber::K;
-use facemorph::register::objective::{evaluate, ModelPoints, Surface};
+use facemorph::register::objective::{evaluate, ModelPoints};
 
 #[test]
 fn gradient_matches_finite_differences() {
@@ -28,8 +28,8 @@ fn gradient_matches_finite_differences() {
     // Huber) and large (linear Huber) distances.
     let target = common::symmetric_grid(40, 70.0)
         .transformed(|p| [p[0], p[1] + 3.0, p[2] + 0.02 * p[0] * p[0] / 10.0 - 1.0]);
-    let target = Target::new(&target).unwrap();
-    let surface = Surface {
+    let target = SurfaceIndex::new(&target).unwrap();
+    let surface = ClosestPoints {
         target: &target,
         gpu: None,
     };

@@ -8,7 +8,7 @@ use super::relabel::parse_ids;
 use crate::error::{Error, Result};
 use crate::landmarks::{self, Landmark};
 use crate::mesh::TriangleMesh;
-use crate::closest_point::Target;
+use crate::closest_point::SurfaceIndex;
 use crate::register::transfer::transfer;
 use crate::register::{register, Input, Options};
 use std::path::{Path, PathBuf};
@@ -128,7 +128,7 @@ pub fn run(a: &Args) -> Result<()> {
         reg.report.mean_distance,
         reg.report.p95_distance
     );
-    let target = Target::new(&neutral)?;
+    let target = SurfaceIndex::new(&neutral)?;
     std::fs::create_dir_all(&a.output).map_err(|e| Error::file(&a.output, e))?;
     let neutral_name = a.neutral.file_name();
     let mut entries: Vec<PathBuf> = std::fs::read_dir(&a.expressions)

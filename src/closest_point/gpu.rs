@@ -1,14 +1,14 @@
 //! Closest points of many queries on a target mesh, on the GPU (`shaders/closest_point.wgsl`). The
-//! CPU twin is `closest_point::Target::closest`, which walks the same flattened BVH.
+//! CPU twin is `closest_point::SurfaceIndex::closest`, which walks the same flattened BVH.
 //!
 //! The shader works in f32 relative to the mesh's box centre and bounds each invocation's loop
 //! (a visit cap and a fixed stack); queries it could not finish come back flagged, and
 //! `closest_all_auto` redoes them on the host. It also refines every GPU answer exactly (f64) on
 //! the triangle the shader chose, so both paths return the same `Closest` up to near-ties.
 
-use crate::gpu::{self, Binding, Context};
+use super::{Closest, SurfaceIndex};
 use crate::error::{Error, Result};
-use super::{Closest, Target};
+use crate::gpu::{self, Binding, Context};
 use rayon::prelude::*;
 
 const TEMPLATE: &str = include_str!("../../shaders/closest_point.wgsl");
@@ -103,19 +103,19 @@ pub fn shader_source(max_depth: usize) -> (String, u32) {
 
 impl ClosestPointGpu {
     /// On the process's GPU context; an error if there is none.
-    pub fn new(target: &Target) -> Result<Self> {
+    pub fn new(target: &SurfaceIndex) -> Result<Self> {
         Self::with_options(target, GpuOptions::default())
     }
 
     /// `new` if a GPU context exists (None otherwise, or on FACEMORPH_BACKEND=cpu).
-    pub fn auto(target: &Target) -> Result<Option<Self>> {
+    pub fn auto(target: &SurfaceIndex) -> Result<Option<Self>> {
         match gpu::context() {
             Some(_) => Self::new(target).map(Some),
             None => Ok(None),
         }
     }
 
-    pub fn with_options(target: &Target, options: GpuOptions) -> Result<Self> {
+    pub fn with_options(target: &SurfaceIndex, options: GpuOptions) -> Result<Self> {
         let ctx = gpu::context().ok_or_else(|| {
             Error::msg("no usable GPU device (FACEMORPH_BACKEND=cpu, or no Vulkan driver)")
         })?;
@@ -256,7 +256,7 @@ impl ClosestPointGpu {
 /// exactly in f64 on the triangle the shader chose; incomplete ones redone on the host), else the
 /// host traversal on all cores.
 pub fn closest_all_auto(
-    target: &Target,
+    target: &SurfaceIndex,
     gpu: Option<&ClosestPointGpu>,
     queries: &[[f64; 3]],
 ) -> Result<Vec<Closest>> {

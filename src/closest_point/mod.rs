@@ -58,7 +58,10 @@ pub struct FlatBvh {
 /// boundary vertex.
 type TriFlags = u8;
 
-pub struct Target {
+/// A triangle mesh made ready for closest-point queries: the mesh, its BVH and its boundary data,
+/// built once per target and queried at every registration step (the host path; `gpu` uploads
+/// it for the shader).
+pub struct SurfaceIndex {
     mesh: TriangleMesh,
     flat: FlatBvh,
     tri_flags: Vec<TriFlags>,
@@ -67,7 +70,7 @@ pub struct Target {
     has_boundary: bool,
 }
 
-impl Target {
+impl SurfaceIndex {
     pub fn new(mesh: &TriangleMesh) -> Result<Self> {
         if mesh.triangles.is_empty() {
             crate::bail!("the target mesh has no triangles: nothing to find closest points on");
@@ -92,7 +95,7 @@ impl Target {
             .zip(&boundary)
             .map(|(p, &b)| if b { 0.0 } else { tree.nearest_d2(*p).sqrt() })
             .collect();
-        Ok(Target {
+        Ok(SurfaceIndex {
             mesh: mesh.clone(),
             flat,
             tri_flags,
@@ -242,6 +245,20 @@ impl Target {
             }
         }
         best
+    }
+}
+
+/// Where closest points come from: a target's `SurfaceIndex` (the host twin, also the fallback)
+/// and, when a device exists, its GPU upload.
+pub struct ClosestPoints<'a> {
+    pub target: &'a SurfaceIndex,
+    pub gpu: Option<&'a gpu::ClosestPointGpu>,
+}
+
+impl ClosestPoints<'_> {
+    /// Closest points of `queries`, in order (see `gpu::closest_all_auto`).
+    pub fn closest(&self, queries: &[[f64; 3]]) -> Result<Vec<Closest>> {
+        gpu::closest_all_auto(self.target, self.gpu, queries)
     }
 }
 

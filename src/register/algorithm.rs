@@ -2,10 +2,10 @@
 //! schedule of L-BFGS levels with decreasing regularisation, outlier and hole rejection, and
 //! line-landmark posteriors recomputed before every level.
 
-use crate::closest_point::Target;
+use crate::closest_point::{ClosestPoints, SurfaceIndex};
 use super::lbfgs;
 use super::lines::{closest_on_polyline, Lines};
-use super::objective::{evaluate, ModelPoints, Surface};
+use super::objective::{evaluate, ModelPoints};
 use super::schedule::{default_levels, ibug_landmark_noise, Level};
 use crate::error::{Error, Result};
 use crate::gp::posterior::{isotropic, CoefficientPosterior, Observation};
@@ -166,10 +166,10 @@ pub fn register_with_progress(
     let to_target = similarity(&from, &to)?;
     let to_ref = invert(&to_target);
     let target_ref = input.target.transformed(|p| apply(&to_ref, p));
-    let target = Target::new(&target_ref)?;
+    let target = SurfaceIndex::new(&target_ref)?;
     let gpu = ClosestPointGpu::auto(&target)?;
     let backend = gpu.as_ref().map_or("CPU".to_string(), |g| g.describe());
-    let surface = Surface {
+    let surface = ClosestPoints {
         target: &target,
         gpu: gpu.as_ref(),
     };

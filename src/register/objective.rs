@@ -3,12 +3,11 @@
 //! yᵢ(α) = x̄ᵢ + Σₖ √λₖ φₖ(xᵢ) αₖ. The distance to a surface has gradient (y − CP(y))/d almost
 //! everywhere, so value and gradient are exact for the closest points found at each evaluation.
 
-use crate::closest_point::{Closest, Target};
+use crate::closest_point::{Closest, ClosestPoints};
 use super::huber::huber;
 use crate::error::Result;
 use crate::gp::posterior::CoefficientPosterior;
 use crate::gp::LowRankGp;
-use crate::closest_point::gpu::{closest_all_auto, ClosestPointGpu};
 use rayon::prelude::*;
 
 /// The model restricted to the vertices the data term uses, basis rows pre-scaled by √λ.
@@ -113,18 +112,6 @@ impl ModelPoints {
     }
 }
 
-/// Where closest points come from.
-pub struct Surface<'a> {
-    pub target: &'a Target,
-    pub gpu: Option<&'a ClosestPointGpu>,
-}
-
-impl Surface<'_> {
-    pub fn closest(&self, q: &[[f64; 3]]) -> Result<Vec<Closest>> {
-        closest_all_auto(self.target, self.gpu, q)
-    }
-}
-
 pub struct Evaluation {
     pub value: f64,
     pub grad_beta: Vec<f64>,
@@ -139,7 +126,7 @@ pub fn evaluate(
     post: &CoefficientPosterior,
     beta: &[f64],
     mask: &[bool],
-    surface: &Surface,
+    surface: &ClosestPoints,
     eta: f64,
     k: f64,
 ) -> Result<Evaluation> {

@@ -2,14 +2,18 @@
 //! the registered neutral, say) moves the registered reference vertices by the displacement of the
 //! surface point each one landed on, brought back into the reference frame.
 
-use crate::closest_point::Target;
+use crate::closest_point::SurfaceIndex;
 use super::Registration;
 use crate::error::{Error, Result};
 use crate::mesh::TriangleMesh;
 
 /// The deformation field on the reference (3N, reference frame) that `displaced` — the target in
 /// the same topology, moved — applies at the registration's correspondences.
-pub fn transfer(reg: &Registration, target: &Target, displaced: &TriangleMesh) -> Result<Vec<f64>> {
+pub fn transfer(
+    reg: &Registration,
+    target: &SurfaceIndex,
+    displaced: &TriangleMesh,
+) -> Result<Vec<f64>> {
     let t = target.mesh();
     if displaced.positions.len() != t.positions.len() {
         return Err(Error::msg(format!(
