@@ -1,7 +1,7 @@
 // Closest point on a triangle mesh, one invocation per query: nearest-first traversal of the
-// flattened BVH (`FlatBvh` in src/register/closest_point.rs, whose `Target::closest` is this
-// shader's CPU twin) and Ericson's exact point–triangle closest point, in f32, coordinates relative
-// to the mesh's box centre.
+// flattened BVH (`FlatBvh`, src/closest_point/bvh.rs; its CPU twin is src/closest_point/traverse.rs)
+// and Ericson's exact point–triangle closest point, in f32, coordinates relative to the mesh's box
+// centre.
 //
 // The traversal is bounded: at most `max_visits` stack pops per invocation (each leaf tests at most
 // 255 triangles, 8 with the builder's settings), and a stack of STACK_SIZE entries. A query that

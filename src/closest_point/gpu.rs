@@ -1,5 +1,5 @@
 //! Closest points of many queries on a target mesh, on the GPU (`shaders/closest_point.wgsl`). The
-//! CPU twin is `closest_point::SurfaceIndex::closest`, which walks the same flattened BVH.
+//! CPU twin is `SurfaceIndex::closest` (`traverse`), which walks the same flattened BVH.
 //!
 //! The shader works in f32 relative to the mesh's box centre and bounds each invocation's loop
 //! (a visit cap and a fixed stack); queries it could not finish come back flagged, and
@@ -9,6 +9,7 @@
 use super::{Closest, SurfaceIndex};
 use crate::error::{Error, Result};
 use crate::gpu::{self, Binding, Context};
+use glam::DVec3;
 use rayon::prelude::*;
 
 const TEMPLATE: &str = include_str!("../../shaders/closest_point.wgsl");
@@ -86,9 +87,14 @@ pub struct ClosestPointGpu {
     tris: wgpu::Buffer,
     /// Leaf slot → mesh triangle.
     slot_triangle: Vec<u32>,
-    origin: [f64; 3],
+    origin: DVec3,
     options: GpuOptions,
     stack_size: u32,
+}
+
+/// `p` relative to `origin`, as the shader's `vec4<f32>` (w unused): corners and queries alike.
+fn centred(p: [f64; 3], origin: DVec3) -> [f32; 4] {
+    (DVec3::from(p) - origin).as_vec3().extend(0.0).to_array()
 }
 
 /// Shader source with the traversal stack sized for a BVH of `max_depth` levels.
@@ -121,13 +127,12 @@ impl ClosestPointGpu {
         })?;
         let flat = target.flat();
         let (lo, hi) = target.mesh().bounding_box();
-        let origin: [f64; 3] = std::array::from_fn(|k| 0.5 * (lo[k] + hi[k]));
-        let rel = |p: [f64; 3]| -> [f32; 3] { std::array::from_fn(|k| (p[k] - origin[k]) as f32) };
+        // f32 keeps a face's sub-micrometre detail only relative to a nearby origin.
+        let origin = (DVec3::from(lo) + DVec3::from(hi)) * 0.5;
         let mut tris: Vec<[f32; 4]> = Vec::with_capacity(flat.corners.len() * 3);
         for c in &flat.corners {
-            for p in c {
-                let r = rel(*p);
-                tris.push([r[0], r[1], r[2], 0.0]);
+            for &p in c {
+                tris.push(centred(p, origin));
             }
         }
         // Boxes of the f32 corners (rounding is monotone, so these contain the f32 triangles).
@@ -208,14 +213,7 @@ impl ClosestPointGpu {
         for (q0, nq) in gpu::chunks(queries.len(), tile) {
             let q: Vec<[f32; 4]> = queries[q0..q0 + nq]
                 .iter()
-                .map(|p| {
-                    [
-                        (p[0] - self.origin[0]) as f32,
-                        (p[1] - self.origin[1]) as f32,
-                        (p[2] - self.origin[2]) as f32,
-                        0.0,
-                    ]
-                })
+                .map(|&p| centred(p, self.origin))
                 .collect();
             let params = ctx.uniform(&Params {
                 n_queries: nq as u32,
@@ -235,7 +233,7 @@ impl ClosestPointGpu {
             let outs: &[GpuOut] = bytemuck::cast_slice(&data);
             result.extend(outs.iter().map(|o| {
                 GpuClosest {
-                    point: std::array::from_fn(|k| o.point[k] as f64 + self.origin[k]),
+                    point: (glam::Vec3::from(o.point).as_dvec3() + self.origin).to_array(),
                     distance: o.distance,
                     bary: o.bary,
                     triangle: self
