@@ -14,6 +14,7 @@
 //!   could not finish are redone by the twin, so both paths return the same `Closest` up to ties.
 //! - `boundary` (with `kdtree`): border flags per triangle and border distances per vertex,
 //!   precomputed so that either path turns (triangle, barycentrics) into the same `Closest`.
+//! - `bench`: host against GPU timings.
 //!
 //! `ClosestPoints` is what the rest of the crate asks: "closest points of these queries", on the
 //! GPU when there is one. tests/closest_point.rs checks twin == brute force and shader == twin.
@@ -21,6 +22,7 @@
 //! The stage sits just above `mesh`: it may use `mesh`, `gpu` and `error`, nothing else of the
 //! crate (a test below keeps it so), so every later stage can use it.
 
+pub mod bench;
 mod boundary;
 mod bvh;
 pub mod gpu;
@@ -189,7 +191,7 @@ mod tests {
                 sources.push((file, std::fs::read_to_string(&path).unwrap()));
             }
         }
-        assert!(sources.len() >= 6, "{dir}: {} sources", sources.len());
+        assert!(sources.len() >= 7, "{dir}: {} sources", sources.len());
         for (file, src) in &sources {
             for (i, _) in src.match_indices(needle) {
                 let rest = &src[i + needle.len()..];
