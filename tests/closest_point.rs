@@ -6,7 +6,7 @@
 mod common;
 
 use facemorph::closest_point::gpu::{closest_all_auto, ClosestPointGpu, GpuOptions};
-use facemorph::closest_point::{Closest, Target};
+use facemorph::closest_point::{Closest, SurfaceIndex};
 use facemorph::mesh::TriangleMesh;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
@@ -103,7 +103,7 @@ fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
 /// Host traversal == brute force (1e-9), and on a GPU: shader == host (f32 tolerance), the shader's
 /// triangle is a nearest one, and the refined `closest_all_auto` answers == host.
 fn compare_all(mesh: &TriangleMesh, name: &str, n: usize) {
-    let target = Target::new(mesh).expect("target");
+    let target = SurfaceIndex::new(mesh).expect("target");
     let qs = queries(mesh, n, 42);
     let t = Instant::now();
     let brute: Vec<([f64; 3], u32, f64)> = qs.par_iter().map(|&p| mesh.closest_point(p)).collect();
@@ -232,7 +232,7 @@ fn real_scans_match_brute_force_and_gpu() {
 #[test]
 fn non_finite_queries_find_no_triangle() {
     let mesh = common::symmetric_grid(10, 80.0);
-    let target = Target::new(&mesh).unwrap();
+    let target = SurfaceIndex::new(&mesh).unwrap();
     let nan = target.closest([f64::NAN, 0.0, 0.0]);
     assert_eq!(nan.triangle, u32::MAX);
     assert!(nan.distance.is_nan());
@@ -258,7 +258,9 @@ fn non_finite_queries_find_no_triangle() {
 #[test]
 fn mesh_without_triangles_is_an_error() {
     let empty = TriangleMesh::new(vec![[0.0; 3], [1.0, 0.0, 0.0]], vec![]).unwrap();
-    let err = Target::new(&empty).err().expect("no triangles must fail");
+    let err = SurfaceIndex::new(&empty)
+        .err()
+        .expect("no triangles must fail");
     assert!(err.to_string().contains("no triangles"), "{err}");
 }
 
@@ -275,7 +277,7 @@ fn brute_vertex_boundary_distance(mesh: &TriangleMesh) -> Vec<f64> {
         .collect()
 }
 
-fn check_boundary_distance(target: &Target, brute: &[f64], c: &Closest) {
+fn check_boundary_distance(target: &SurfaceIndex, brute: &[f64], c: &Closest) {
     let tri = target.mesh().triangles[c.triangle as usize];
     let expect: f64 = (0..3).map(|k| c.bary[k] * brute[tri[k] as usize]).sum();
     assert!(
@@ -290,7 +292,7 @@ fn boundary_flags_and_distances_on_an_open_grid() {
     let n = 41;
     let hw = 80.0;
     let mesh = common::symmetric_grid(n, hw);
-    let target = Target::new(&mesh).unwrap();
+    let target = SurfaceIndex::new(&mesh).unwrap();
     assert!(target.has_boundary());
     let brute = brute_vertex_boundary_distance(&mesh);
     for (a, b) in target.vertex_boundary_distance().iter().zip(&brute) {
@@ -380,7 +382,7 @@ fn holes_are_boundary_and_closed_meshes_have_none() {
         })
         .collect();
     let holed = TriangleMesh::new(full.positions.clone(), triangles).unwrap();
-    let target = Target::new(&holed).unwrap();
+    let target = SurfaceIndex::new(&holed).unwrap();
     let brute = brute_vertex_boundary_distance(&holed);
     let c = target.closest([0.0, 0.0, 60.0]);
     assert!(c.on_boundary && c.boundary_distance == 0.0, "{c:?}");
@@ -391,7 +393,7 @@ fn holes_are_boundary_and_closed_meshes_have_none() {
     assert!((c.boundary_distance - 8.0).abs() < 1.0, "{c:?}");
 
     let ball = sphere([0.0; 3], 50.0, 20, 30);
-    let target = Target::new(&ball).unwrap();
+    let target = SurfaceIndex::new(&ball).unwrap();
     assert!(!target.has_boundary());
     for p in queries(&ball, 500, 3) {
         let c = target.closest(p);
@@ -406,7 +408,7 @@ fn visit_cap_and_tiling_fall_back_to_the_host() {
         return;
     }
     let mesh = common::symmetric_grid(60, 80.0);
-    let target = Target::new(&mesh).unwrap();
+    let target = SurfaceIndex::new(&mesh).unwrap();
     let qs = queries(&mesh, 3000, 9);
     let cpu = target.closest_all(&qs);
     for cap in [0, 3, 40] {
@@ -454,85 +456,4 @@ fn visit_cap_and_tiling_fall_back_to_the_host() {
     .query(&qs)
     .unwrap();
     assert_eq!(one, tiled);
-}
-
-/// Prints timings for 50k registration-like queries (near the surface) against the average face
-/// template (and the real scan), host single-thread / rayon and GPU. Not asserted.
-#[test]
-fn timing_50k_queries() {
-    let mut meshes = Vec::new();
-    if let Some(m) = real_mesh("menpo3d/template.ply") {
-        // Scale ~1e5 units: normalise to a face-sized box (~160 mm wide) as registration would.
-        let (lo, hi) = m.bounding_box();
-        let s = 160.0 / (hi[0] - lo[0]);
-        meshes.push(("menpo3d template", m.transformed(|p| p.map(|v| v * s))));
-    }
-    if let Some(m) = real_mesh("menpo3d/james.obj") {
-        meshes.push(("menpo3d james scan", m));
-    }
-    if meshes.is_empty() {
-        meshes.push(("synthetic grid 160x160", common::symmetric_grid(160, 80.0)));
-    }
-    for (name, mesh) in meshes {
-        let t = Instant::now();
-        let target = Target::new(&mesh).unwrap();
-        let t_build = t.elapsed();
-        let mut rng = StdRng::seed_from_u64(1);
-        let noise = Normal::new(0.0, 2.0).unwrap();
-        let qs: Vec<[f64; 3]> = mesh
-            .sample_surface(50_000, &mut rng)
-            .into_iter()
-            .map(|(p, _)| p.map(|v| v + noise.sample(&mut rng)))
-            .collect();
-        let t = Instant::now();
-        let mut s = 0.0;
-        for &p in &qs[..10_000] {
-            s += target.closest(p).distance;
-        }
-        let single = t.elapsed().as_secs_f64() / 10_000.0;
-        std::hint::black_box(s);
-        let t = Instant::now();
-        let cpu = target.closest_all(&qs);
-        let t_rayon = t.elapsed();
-        eprintln!(
-            "{name}: {} triangles, BVH depth {}, {} nodes; build {:.0} ms; host 1 thread {:.2} µs/query; \
-             50k queries on {} threads {:.1} ms",
-            mesh.triangles.len(),
-            target.flat().max_depth,
-            target.flat().nodes.len(),
-            t_build.as_secs_f64() * 1e3,
-            single * 1e6,
-            rayon::current_num_threads(),
-            t_rayon.as_secs_f64() * 1e3
-        );
-        if std::env::var("FACEMORPH_BACKEND").is_ok_and(|v| v == "cpu")
-            || facemorph::gpu::context().is_none()
-        {
-            continue;
-        }
-        let t = Instant::now();
-        let gpu = ClosestPointGpu::new(&target).unwrap();
-        let t_up = t.elapsed();
-        let _ = gpu.query(&qs[..64]).unwrap(); // warm-up
-        let t = Instant::now();
-        let raw = gpu.query(&qs).unwrap();
-        let t_q = t.elapsed();
-        let t = Instant::now();
-        let auto = closest_all_auto(&target, Some(&gpu), &qs).unwrap();
-        let t_auto = t.elapsed();
-        let mean_visits = raw.iter().map(|g| g.visits as f64).sum::<f64>() / raw.len() as f64;
-        let worst = auto
-            .iter()
-            .zip(&cpu)
-            .map(|(a, c)| (a.distance - c.distance).abs())
-            .fold(0.0, f64::max);
-        eprintln!(
-            "{name}: {}: upload+pipeline {:.0} ms; 50k queries {:.1} ms (mean {mean_visits:.1} visits), \
-             with host refinement {:.1} ms (worst |Δd| vs host {worst:.1e})",
-            gpu.describe(),
-            t_up.as_secs_f64() * 1e3,
-            t_q.as_secs_f64() * 1e3,
-            t_auto.as_secs_f64() * 1e3
-        );
-    }
 }

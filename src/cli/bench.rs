@@ -27,6 +27,15 @@ pub enum Args {
         #[arg(long, value_enum, default_value = "auto", hide = true)]
         backend: Backend,
     },
+    /// Closest points of registration-like queries: the host twin on all threads vs the GPU stage.
+    ClosestPoint {
+        /// Queries per mesh.
+        #[arg(short, default_value_t = 50_000)]
+        n: usize,
+        /// Folder with menpo3d/james.obj (../shared/data); synthetic meshes without it.
+        #[arg(long)]
+        data: Option<PathBuf>,
+    },
 }
 
 #[derive(clap::Args)]
@@ -127,6 +136,13 @@ pub fn run(a: Args) -> Result<()> {
             Ok(())
         }
         Args::Register { setup, .. } => register(&setup),
+        Args::ClosestPoint { n, data } => {
+            println!("machine: {}", bench::machine());
+            for f in facemorph::closest_point::bench::queries(n, data.as_deref())? {
+                println!("{f}");
+            }
+            Ok(())
+        }
     }
 }
 

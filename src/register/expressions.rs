@@ -5,7 +5,7 @@
 
 use super::transfer::transfer;
 use super::{register, Input, Options, Report};
-use crate::closest_point::Target;
+use crate::closest_point::SurfaceIndex;
 use crate::error::{Error, Result};
 use crate::gp::LowRankGp;
 use crate::landmarks::{ids::parse_ids, Landmark};
@@ -139,7 +139,7 @@ pub fn expression_fields(rig: &Rig, out: &Path) -> Result<Fields> {
         &rig.options,
     )
     .map_err(|e| e.in_file(&rig.neutral))?;
-    let target = Target::new(&neutral)?;
+    let target = SurfaceIndex::new(&neutral)?;
     std::fs::create_dir_all(out).map_err(|e| Error::file(out, e))?;
     let neutral_name = rig.neutral.file_name();
     let mut entries: Vec<PathBuf> = std::fs::read_dir(&rig.expressions)
