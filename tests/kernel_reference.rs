@@ -169,3 +169,23 @@ fn shipped_face_prior_parses_and_needs_landmarks() {
     let k = cfg.kernel(Some(&lms)).unwrap();
     assert!(k.is_diagonal());
 }
+
+#[test]
+fn descriptions_are_ascii() {
+    // They are stored in statismo files, whose readers take strings as ASCII.
+    let eyes = facemorph::kernel::region::Region {
+        name: "eyes".into(),
+        balls: vec![([0.0; 3], 5.0)],
+        falloff: 40.0,
+    };
+    let k = 0.7
+        * Kernel::symmetric_x(
+            Kernel::weighted(eyes, 4.0 * Kernel::bspline(-2))
+                + Kernel::gaussian(30.0, 10.0) * Kernel::gaussian(60.0, 1.0),
+        );
+    assert_eq!(
+        k.describe(),
+        "0.7*sym(n=[1.0, 0.0, 0.0], c=0; (w[eyes]*4*bspline3(level=-2) + \
+         gaussian(sigma=30, scale=10)*gaussian(sigma=60, scale=1)))"
+    );
+}

@@ -410,7 +410,9 @@ impl Kernel {
         self.eval(&fx, &fy)
     }
 
-    /// A one-line description for `facemorph info` and logs.
+    /// A one-line description for `facemorph info` and logs. Operators are ASCII (`*` as in the
+    /// code, `a * b`, `2.0 * k`) because it is stored in statismo files, whose strings readers
+    /// take as ASCII; region names are the config's own.
     pub fn describe(&self) -> String {
         match self {
             Kernel::Gaussian { sigma, scale } => format!("gaussian(sigma={sigma}, scale={scale})"),
@@ -423,8 +425,8 @@ impl Kernel {
                     .collect::<Vec<_>>()
                     .join(" + ")
             ),
-            Kernel::Product(a, b) => format!("{}∘{}", a.describe(), b.describe()),
-            Kernel::Weighted(r, k) => format!("w[{}]·{}", r.name, k.describe()),
+            Kernel::Product(a, b) => format!("{}*{}", a.describe(), b.describe()),
+            Kernel::Weighted(r, k) => format!("w[{}]*{}", r.name, k.describe()),
             Kernel::Symmetric {
                 normal,
                 offset,
