@@ -209,3 +209,67 @@ fn bad_input_gets_a_one_line_error_naming_the_file() {
         "a failed run left an output behind"
     );
 }
+
+/// A prior built the usual way, with a region and symmetry, stores nothing but ASCII, also from
+/// a config that is not ASCII, and reads back with the config's own text.
+#[test]
+fn prior_files_hold_only_ascii_strings() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let p = |f: &str| d.join(f).display().to_string();
+    let mesh = common::symmetric_grid(9, 60.0);
+    mesh.write(&d.join("ref.ply")).unwrap();
+    let lms: Vec<Landmark> = [0usize, 40, 80]
+        .iter()
+        .map(|&v| Landmark {
+            id: format!("L{v}"),
+            point: mesh.positions[v],
+            noise: None,
+        })
+        .collect();
+    landmarks::write(&d.join("ref.json"), &lms).unwrap();
+    for (region, comment) in [("nose", "in mm"), ("mâchoire", "σ en mm")] {
+        let config = format!(
+            "# A face-like prior on a grid, {comment}.\n\
+             region_falloff = 20.0\n\
+             [symmetry]\nweight = 0.7\n\
+             [[region]]\nname = \"{region}\"\nlandmarks = [\"L40\"]\nradius = 15.0\n\
+             [[term]]\nkind = \"gaussian\"\nsigma = 40.0\nscale = 10.0\n\
+             [[term]]\nkind = \"gaussian\"\nsigma = 15.0\nscale = 3.0\nregions = [\"{region}\"]\n"
+        );
+        std::fs::write(d.join("prior.toml"), &config).unwrap();
+        ok(&[
+            "prior",
+            "--reference",
+            &p("ref.ply"),
+            "--landmarks",
+            &p("ref.json"),
+            "--config",
+            &p("prior.toml"),
+            "--rank",
+            "8",
+            "-o",
+            &p("prior.h5"),
+        ]);
+        let m = facemorph::statismo::read(&d.join("prior.h5")).unwrap();
+        let param = |key: &str| {
+            m.info
+                .parameters
+                .iter()
+                .find(|(k, _)| k == key)
+                .map(|(_, v)| v.clone())
+                .unwrap_or_else(|| panic!("no parameter {key}"))
+        };
+        assert!(
+            param("kernel").contains(&format!("w[{region}]*")),
+            "{}",
+            param("kernel")
+        );
+        assert_eq!(param("config"), config);
+        let Some((seen, bad)) = common::non_ascii_strings(&d.join("prior.h5")) else {
+            return;
+        };
+        assert!(seen >= 10, "only {seen} strings");
+        assert!(bad.is_empty(), "config with {region:?}: {bad:#?}");
+    }
+}

@@ -1,6 +1,8 @@
 //! statismo HDF5 files: exact round trips, the layout as h5py and h5dump see it (the reference is
 //! `shared/reference/statismo-layout.md`), other writers' types, and broken files.
 
+mod common;
+
 use facemorph::statismo::{self, ModelInfo, StatismoModel};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -169,6 +171,8 @@ fn parameters_keep_utf8_and_read_back_sorted_by_name() {
         ("zeta".into(), "σ² = 3 mm²".into()),
         ("alpha".into(), String::new()),
         ("mid".into(), "x".repeat(10_000)),
+        // Text that looks like the writer's escapes comes back as it was.
+        ("escapes".into(), r"\u{3c3} \u{5c} C:\faces\u{".into()),
     ];
     m.info.builder_name = "Gerig & Lüthi".into();
     let path = written(dir.path(), "params.h5", &m);
@@ -177,6 +181,26 @@ fn parameters_keep_utf8_and_read_back_sorted_by_name() {
     sorted.sort();
     assert_eq!(back.info.parameters, sorted);
     assert_eq!(back.info.builder_name, m.info.builder_name);
+}
+
+#[test]
+fn every_string_in_the_file_is_ascii() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut m = random_model(12, 2, 4);
+    m.info.parameters = vec![
+        ("kernel".into(), "w[mâchoire]·bspline3(level=-2)".into()),
+        ("sigma σ".into(), "σ² = 3 mm², 😀".into()),
+    ];
+    m.info.builder_name = "Gerig & Lüthi".into();
+    m.info.build_time = "13 avril 2015, 14 h 08 — CET".into();
+    let path = written(dir.path(), "utf8.h5", &m);
+    let Some((seen, bad)) = common::non_ascii_strings(&path) else {
+        return;
+    };
+    // 4 representer attributes, 3 modelinfo strings, 2 parameters.
+    assert_eq!(seen, 9);
+    assert!(bad.is_empty(), "{bad:#?}");
+    assert_eq!(statismo::read(&path).unwrap().info, m.info);
 }
 
 #[test]

@@ -6,7 +6,8 @@
 //! datasets are converted, a missing `/modelinfo` is empty provenance, a missing `/version` means
 //! 0.9, and format 0.8 files (basis stored as U·√λ) are rescaled to an orthonormal basis, as
 //! scalismo does. BFM-2017 puts the same structure under `/shape`, `/color` and `/expression`,
-//! hence the `_in_group` / `_from_group` variants.
+//! hence the `_in_group` / `_from_group` variants. Strings are written ASCII, as statismo's
+//! readers take them, other characters escaped (see `h5_string.rs`).
 //!
 //! One file per part: `read.rs` (the reader, one model at the root or under a group),
 //! `write.rs` (the writer, which replaces a file only once the new one is complete),
@@ -51,7 +52,7 @@ pub struct StatismoModel {
 
 /// Provenance. `parameters` become one string dataset each under
 /// `modelinfo/modelBuilder-0/parameters`, named by key; HDF5 lists a group's members by name,
-/// so they read back sorted by key.
+/// so they read back sorted by key (by its stored, escaped form where it is not ASCII).
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct ModelInfo {
     pub build_time: String,

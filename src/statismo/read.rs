@@ -3,7 +3,7 @@
 //! the file could hold, so that a broken or hostile file is an error naming the file and the
 //! HDF5 path, never a panic or an abort from allocating for a garbage shape.
 
-use super::h5_string::read_fixed;
+use super::h5_string::{read_fixed, unescape};
 use super::layout::{normalize_group, transpose_into};
 use super::{finite, ModelInfo, Problem, StatismoModel};
 use crate::error::{Error, Result};
@@ -371,7 +371,7 @@ fn read_info(base: &Group, prefix: &str) -> Problem<ModelInfo> {
             return Ok(None);
         }
         let ds = dataset(g, full)?;
-        read_string(&ds, false, full).map(Some)
+        read_string(&ds, false, full).map(|s| Some(unescape(&s)))
     };
     let build_time = text(&modelinfo, &format!("{at}/build-time"))?;
     let builder_at = format!("{at}/modelBuilder-0");
@@ -389,7 +389,7 @@ fn read_info(base: &Group, prefix: &str) -> Problem<ModelInfo> {
             for name in names {
                 if matches!(params.loc_type_by_name(&name), Ok(LocationType::Dataset)) {
                     let value = text(&params, &format!("{params_at}/{name}"))?.unwrap_or_default();
-                    info.parameters.push((name, value));
+                    info.parameters.push((unescape(&name), value));
                 }
             }
         }

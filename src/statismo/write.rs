@@ -1,6 +1,6 @@
 //! The writer: statismo 0.9, type for type as Basel's files (see the module comment in `mod.rs`).
 
-use super::h5_string::{write_string, write_string_attribute};
+use super::h5_string::{escape, write_string, write_string_attribute};
 use super::layout::{normalize_group, transpose_into};
 use super::{check, Problem, StatismoModel};
 use crate::error::{Error, Result};
@@ -114,6 +114,8 @@ fn write_model(file: &hdf5::File, group: &str, m: &StatismoModel) -> Problem<()>
     )?;
     let parameters = new_group(&builder, &at("modelinfo/modelBuilder-0/parameters"))?;
     for (key, value) in &m.info.parameters {
+        // A name is a string too; escaped, it still cannot hold '/' or be "." (see check()).
+        let key = escape(key);
         write_string(
             &parameters,
             &at(&format!("modelinfo/modelBuilder-0/parameters/{key}")),

@@ -92,3 +92,61 @@ pub fn box_points(n: usize, seed: u64) -> Vec<[f64; 3]> {
         })
         .collect()
 }
+
+const NON_ASCII_SCRIPT: &str = r#"
+import sys, h5py, numpy as np
+from h5py import h5t
+f = h5py.File(sys.argv[1], 'r')
+seen, bad = [0], []
+def check(where, t, read):
+    if t.get_class() != h5t.STRING:
+        return
+    seen[0] += 1
+    if t.get_cset() != h5t.CSET_ASCII:
+        bad.append('%s: character set is not ASCII' % where)
+    for v in np.atleast_1d(read()).tolist():
+        b = v.encode('utf-8') if isinstance(v, str) else v
+        if any(c >= 128 for c in b):
+            bad.append('%s: %r' % (where, b))
+def attrs(where, obj):
+    for a in obj.attrs:
+        check('%s @%s' % (where, a), obj.attrs.get_id(a).get_type(), lambda: obj.attrs[a])
+def visit(name, obj):
+    if not name.isascii():
+        bad.append('name %a is not ASCII' % name)
+    attrs('/' + name, obj)
+    if isinstance(obj, h5py.Dataset):
+        check('/' + name, obj.id.get_type(), lambda: obj[()])
+attrs('/', f)
+f.visititems(visit)
+print(seen[0])
+for b in bad:
+    print(b.encode('ascii', 'backslashreplace').decode())
+"#;
+
+/// Every string dataset and attribute in the HDF5 file at `path` that is not ASCII (by its
+/// character set or its bytes), after how many strings the file holds; None, with a note, where
+/// /usr/bin/python3 has no h5py.
+pub fn non_ascii_strings(path: &std::path::Path) -> Option<(usize, Vec<String>)> {
+    let python = std::process::Command::new("/usr/bin/python3")
+        .args(["-c", "import h5py"])
+        .status();
+    if !python.is_ok_and(|s| s.success()) {
+        eprintln!("note: /usr/bin/python3 with h5py is missing; string check skipped");
+        return None;
+    }
+    let out = std::process::Command::new("/usr/bin/python3")
+        .args(["-c", NON_ASCII_SCRIPT])
+        .arg(path)
+        .output()
+        .expect("run python3");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).expect("the script prints ASCII");
+    let mut lines = text.lines();
+    let seen = lines.next().and_then(|l| l.parse().ok()).expect("a count");
+    Some((seen, lines.map(str::to_string).collect()))
+}
