@@ -273,3 +273,48 @@ fn prior_files_hold_only_ascii_strings() {
         assert!(bad.is_empty(), "config with {region:?}: {bad:#?}");
     }
 }
+
+/// A model as `prior --method nystrom --inducing 0` wrote one before the writer refused rank 0
+/// (today that command panics in faer first, in builds with overflow checks).
+#[test]
+fn models_of_rank_0_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let p = |f: &str| d.join(f).display().to_string();
+    let mesh = common::symmetric_grid(5, 10.0);
+    let points: Vec<[f32; 3]> = mesh.positions.iter().map(|q| q.map(|c| c as f32)).collect();
+    let mut basis = vec![0.0; 3 * points.len()];
+    basis[0] = 1.0;
+    let m = facemorph::statismo::StatismoModel {
+        mean: points.as_flattened().to_vec(),
+        basis,
+        rank: 1,
+        variance: vec![1.0],
+        noise_variance: 0.0,
+        points,
+        cells: mesh.triangles.clone(),
+        info: Default::default(),
+    };
+    let path = d.join("rank0.h5");
+    facemorph::statismo::write(&path, &m).unwrap();
+    {
+        let file = hdf5::File::with_options()
+            .with_fapl(|p| p.file_locking(false))
+            .open_rw(&path)
+            .unwrap();
+        let model = file.group("model").unwrap();
+        for name in ["pcaBasis", "pcaVariance"] {
+            model.unlink(name).unwrap();
+        }
+        let empty: &[f32] = &[];
+        let basis = model.new_dataset::<f32>().shape((75, 0)).create("pcaBasis");
+        basis.unwrap().write_raw(empty).unwrap();
+        let variance = model.new_dataset::<f32>().shape(0).create("pcaVariance");
+        variance.unwrap().write_raw(empty).unwrap();
+    }
+    let refused = format!("{}: model has rank 0 (no basis functions)", p("rank0.h5"));
+    fails(&["sample", &p("rank0.h5"), "-o", &p("samples")], &refused);
+    assert!(!d.join("samples").exists());
+    let info = ok(&["info", &p("rank0.h5")]);
+    assert!(info.contains("model has rank 0"), "{info}");
+}

@@ -155,12 +155,58 @@ fn round_trip_is_bitwise_exact() {
 }
 
 #[test]
-fn rank_zero_model_round_trips() {
+fn rank_zero_models_are_refused_on_write_and_on_read() {
     let dir = tempfile::tempdir().unwrap();
     let mut m = random_model(10, 0, 3);
     m.info.parameters.clear();
-    let path = written(dir.path(), "mean_only.h5", &m);
-    assert_bitwise_equal(&statismo::read(&path).unwrap(), &m);
+    let path = dir.path().join("mean_only.h5");
+    let err = statismo::write(&path, &m).unwrap_err().to_string();
+    assert_eq!(
+        err,
+        format!("{}: model has rank 0 (no basis functions)", path.display())
+    );
+    assert!(!path.exists());
+    let file = statismo::create_file(&path).unwrap();
+    let err = statismo::write_in_group(&file, "shape", &m).unwrap_err();
+    assert!(err.to_string().contains("rank 0"), "{err}");
+    drop(file);
+
+    // Such files come from other writers, and from facemorph before it refused them.
+    let one = random_model(10, 1, 3);
+    let path = written(dir.path(), "rank0.h5", &one);
+    replace(&path, "model/pcaBasis", (30, 0), &[] as &[f32]);
+    replace(&path, "model/pcaVariance", 0, &[] as &[f32]);
+    let err = statismo::read(&path).unwrap_err().to_string();
+    assert_eq!(
+        err,
+        format!("{}: model has rank 0 (no basis functions)", path.display())
+    );
+    // `facemorph info` still lists it, and says why nothing else will use it.
+    let text = statismo::describe(&path).unwrap();
+    assert!(text.contains("rank r = 0"), "{text}");
+    assert!(
+        text.contains("model has rank 0 (no basis functions)"),
+        "{text}"
+    );
+
+    let bfm = dir.path().join("bfm_rank0.h5");
+    {
+        let file = statismo::create_file(&bfm).unwrap();
+        statismo::write_in_group(&file, "shape", &one).unwrap();
+        statismo::write_in_group(&file, "expression", &one).unwrap();
+    }
+    replace(&bfm, "expression/model/pcaBasis", (30, 0), &[] as &[f32]);
+    replace(&bfm, "expression/model/pcaVariance", 0, &[] as &[f32]);
+    let file = statismo::open_file(&bfm).unwrap();
+    statismo::read_from_group(&file, "shape", &bfm).unwrap();
+    let err = statismo::read_from_group(&file, "expression", &bfm).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        format!(
+            "{}: /expression: model has rank 0 (no basis functions)",
+            bfm.display()
+        )
+    );
 }
 
 #[test]

@@ -4,7 +4,7 @@
 use super::read::{
     claimed_len, descriptor, open_file, read_model, read_string, shape_text, type_name,
 };
-use super::{Problem, StatismoModel};
+use super::{Problem, StatismoModel, RANK_0};
 use crate::error::{Error, Result};
 use hdf5::types::TypeDescriptor;
 use hdf5::{Dataset, Group, LocationType};
@@ -154,6 +154,9 @@ fn summarize(out: &mut String, group: &str, m: &StatismoModel, major: i64, minor
         m.cells.len(),
         m.rank
     );
+    if m.rank == 0 {
+        let _ = writeln!(out, "  {RANK_0}: listed here, refused everywhere else");
+    }
     let _ = write!(out, "  total variance {total:.6e}");
     if let (Some(&first), true) = (m.variance.first(), total > 0.0) {
         let _ = write!(

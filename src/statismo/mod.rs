@@ -6,8 +6,10 @@
 //! datasets are converted, a missing `/modelinfo` is empty provenance, a missing `/version` means
 //! 0.9, and format 0.8 files (basis stored as U·√λ) are rescaled to an orthonormal basis, as
 //! scalismo does. BFM-2017 puts the same structure under `/shape`, `/color` and `/expression`,
-//! hence the `_in_group` / `_from_group` variants. Strings are written ASCII, as statismo's
-//! readers take them, other characters escaped (see `h5_string.rs`).
+//! hence the `_in_group` / `_from_group` variants. A model of rank 0, which statismo allows but
+//! which can only ever give its mean, is refused both ways, or `sample`, `posterior` and
+//! `register` would use it without a word. Strings are written ASCII, as statismo's readers take
+//! them, other characters escaped (see `h5_string.rs`).
 //!
 //! One file per part: `read.rs` (the reader, one model at the root or under a group),
 //! `write.rs` (the writer, which replaces a file only once the new one is complete),
@@ -72,6 +74,8 @@ impl StatismoModel {
     }
 }
 
+const RANK_0: &str = "model has rank 0 (no basis functions)";
+
 /// Everything the reader would refuse, refused before a byte is written.
 fn check(m: &StatismoModel) -> Problem<()> {
     let n = m.points.len();
@@ -82,6 +86,9 @@ fn check(m: &StatismoModel) -> Problem<()> {
         return Err(format!(
             "{n} points do not fit statismo's int32 cell indices"
         ));
+    }
+    if m.rank == 0 {
+        return Err(RANK_0.into());
     }
     let len = 3 * n;
     if m.mean.len() != len {

@@ -5,7 +5,7 @@
 
 use super::h5_string::{read_fixed, unescape};
 use super::layout::{normalize_group, transpose_into};
-use super::{finite, ModelInfo, Problem, StatismoModel};
+use super::{finite, ModelInfo, Problem, StatismoModel, RANK_0};
 use crate::error::{Error, Result};
 use hdf5::types::{FloatSize, IntSize, TypeDescriptor, VarLenAscii, VarLenUnicode};
 use hdf5::{Container, Dataset, Group, Hyperslab, LocationType, SliceOrIndex};
@@ -18,15 +18,24 @@ pub fn read(path: &Path) -> Result<StatismoModel> {
 }
 
 /// Reads the model under `group` ("" = the root). `/version` is looked up in the group first,
-/// then at the root. Errors name `path_for_errors` and the HDF5 path of the problem.
+/// then at the root. Errors name `path_for_errors` and the HDF5 path of the problem. A model of
+/// rank 0 is refused here rather than while reading, so that `describe` still lists it.
 pub fn read_from_group(
     file: &hdf5::File,
     group: &str,
     path_for_errors: &Path,
 ) -> Result<StatismoModel> {
-    read_model(file, group)
-        .map(|(m, _)| m)
-        .map_err(|p| Error::file(path_for_errors, p))
+    let fail = |p: String| Error::file(path_for_errors, p);
+    let (m, _) = read_model(file, group).map_err(fail)?;
+    if m.rank == 0 {
+        let prefix = normalize_group(group);
+        return Err(fail(if prefix.is_empty() {
+            RANK_0.into()
+        } else {
+            format!("{prefix}: {RANK_0}")
+        }));
+    }
+    Ok(m)
 }
 
 /// Opens an HDF5 file for reading, with the checks and messages `read` uses, for readers of
