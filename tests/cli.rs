@@ -209,3 +209,112 @@ fn bad_input_gets_a_one_line_error_naming_the_file() {
         "a failed run left an output behind"
     );
 }
+
+/// A prior built the usual way, with a region and symmetry, stores nothing but ASCII, also from
+/// a config that is not ASCII, and reads back with the config's own text.
+#[test]
+fn prior_files_hold_only_ascii_strings() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let p = |f: &str| d.join(f).display().to_string();
+    let mesh = common::symmetric_grid(9, 60.0);
+    mesh.write(&d.join("ref.ply")).unwrap();
+    let lms: Vec<Landmark> = [0usize, 40, 80]
+        .iter()
+        .map(|&v| Landmark {
+            id: format!("L{v}"),
+            point: mesh.positions[v],
+            noise: None,
+        })
+        .collect();
+    landmarks::write(&d.join("ref.json"), &lms).unwrap();
+    for (region, comment) in [("nose", "in mm"), ("mâchoire", "σ en mm")] {
+        let config = format!(
+            "# A face-like prior on a grid, {comment}.\n\
+             region_falloff = 20.0\n\
+             [symmetry]\nweight = 0.7\n\
+             [[region]]\nname = \"{region}\"\nlandmarks = [\"L40\"]\nradius = 15.0\n\
+             [[term]]\nkind = \"gaussian\"\nsigma = 40.0\nscale = 10.0\n\
+             [[term]]\nkind = \"gaussian\"\nsigma = 15.0\nscale = 3.0\nregions = [\"{region}\"]\n"
+        );
+        std::fs::write(d.join("prior.toml"), &config).unwrap();
+        ok(&[
+            "prior",
+            "--reference",
+            &p("ref.ply"),
+            "--landmarks",
+            &p("ref.json"),
+            "--config",
+            &p("prior.toml"),
+            "--rank",
+            "8",
+            "-o",
+            &p("prior.h5"),
+        ]);
+        let m = facemorph::statismo::read(&d.join("prior.h5")).unwrap();
+        let param = |key: &str| {
+            m.info
+                .parameters
+                .iter()
+                .find(|(k, _)| k == key)
+                .map(|(_, v)| v.clone())
+                .unwrap_or_else(|| panic!("no parameter {key}"))
+        };
+        assert!(
+            param("kernel").contains(&format!("w[{region}]*")),
+            "{}",
+            param("kernel")
+        );
+        assert_eq!(param("config"), config);
+        let Some((seen, bad)) = common::non_ascii_strings(&d.join("prior.h5")) else {
+            return;
+        };
+        assert!(seen >= 10, "only {seen} strings");
+        assert!(bad.is_empty(), "config with {region:?}: {bad:#?}");
+    }
+}
+
+/// A model as `prior --method nystrom --inducing 0` wrote one before the writer refused rank 0
+/// (today that command panics in faer first, in builds with overflow checks).
+#[test]
+fn models_of_rank_0_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let p = |f: &str| d.join(f).display().to_string();
+    let mesh = common::symmetric_grid(5, 10.0);
+    let points: Vec<[f32; 3]> = mesh.positions.iter().map(|q| q.map(|c| c as f32)).collect();
+    let mut basis = vec![0.0; 3 * points.len()];
+    basis[0] = 1.0;
+    let m = facemorph::statismo::StatismoModel {
+        mean: points.as_flattened().to_vec(),
+        basis,
+        rank: 1,
+        variance: vec![1.0],
+        noise_variance: 0.0,
+        points,
+        cells: mesh.triangles.clone(),
+        info: Default::default(),
+    };
+    let path = d.join("rank0.h5");
+    facemorph::statismo::write(&path, &m).unwrap();
+    {
+        let file = hdf5::File::with_options()
+            .with_fapl(|p| p.file_locking(false))
+            .open_rw(&path)
+            .unwrap();
+        let model = file.group("model").unwrap();
+        for name in ["pcaBasis", "pcaVariance"] {
+            model.unlink(name).unwrap();
+        }
+        let empty: &[f32] = &[];
+        let basis = model.new_dataset::<f32>().shape((75, 0)).create("pcaBasis");
+        basis.unwrap().write_raw(empty).unwrap();
+        let variance = model.new_dataset::<f32>().shape(0).create("pcaVariance");
+        variance.unwrap().write_raw(empty).unwrap();
+    }
+    let refused = format!("{}: model has rank 0 (no basis functions)", p("rank0.h5"));
+    fails(&["sample", &p("rank0.h5"), "-o", &p("samples")], &refused);
+    assert!(!d.join("samples").exists());
+    let info = ok(&["info", &p("rank0.h5")]);
+    assert!(info.contains("model has rank 0"), "{info}");
+}

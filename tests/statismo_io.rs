@@ -1,6 +1,8 @@
 //! statismo HDF5 files: exact round trips, the layout as h5py and h5dump see it (the reference is
 //! `shared/reference/statismo-layout.md`), other writers' types, and broken files.
 
+mod common;
+
 use facemorph::statismo::{self, ModelInfo, StatismoModel};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -153,12 +155,58 @@ fn round_trip_is_bitwise_exact() {
 }
 
 #[test]
-fn rank_zero_model_round_trips() {
+fn rank_zero_models_are_refused_on_write_and_on_read() {
     let dir = tempfile::tempdir().unwrap();
     let mut m = random_model(10, 0, 3);
     m.info.parameters.clear();
-    let path = written(dir.path(), "mean_only.h5", &m);
-    assert_bitwise_equal(&statismo::read(&path).unwrap(), &m);
+    let path = dir.path().join("mean_only.h5");
+    let err = statismo::write(&path, &m).unwrap_err().to_string();
+    assert_eq!(
+        err,
+        format!("{}: model has rank 0 (no basis functions)", path.display())
+    );
+    assert!(!path.exists());
+    let file = statismo::create_file(&path).unwrap();
+    let err = statismo::write_in_group(&file, "shape", &m).unwrap_err();
+    assert!(err.to_string().contains("rank 0"), "{err}");
+    drop(file);
+
+    // Such files come from other writers, and from facemorph before it refused them.
+    let one = random_model(10, 1, 3);
+    let path = written(dir.path(), "rank0.h5", &one);
+    replace(&path, "model/pcaBasis", (30, 0), &[] as &[f32]);
+    replace(&path, "model/pcaVariance", 0, &[] as &[f32]);
+    let err = statismo::read(&path).unwrap_err().to_string();
+    assert_eq!(
+        err,
+        format!("{}: model has rank 0 (no basis functions)", path.display())
+    );
+    // `facemorph info` still lists it, and says why nothing else will use it.
+    let text = statismo::describe(&path).unwrap();
+    assert!(text.contains("rank r = 0"), "{text}");
+    assert!(
+        text.contains("model has rank 0 (no basis functions)"),
+        "{text}"
+    );
+
+    let bfm = dir.path().join("bfm_rank0.h5");
+    {
+        let file = statismo::create_file(&bfm).unwrap();
+        statismo::write_in_group(&file, "shape", &one).unwrap();
+        statismo::write_in_group(&file, "expression", &one).unwrap();
+    }
+    replace(&bfm, "expression/model/pcaBasis", (30, 0), &[] as &[f32]);
+    replace(&bfm, "expression/model/pcaVariance", 0, &[] as &[f32]);
+    let file = statismo::open_file(&bfm).unwrap();
+    statismo::read_from_group(&file, "shape", &bfm).unwrap();
+    let err = statismo::read_from_group(&file, "expression", &bfm).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        format!(
+            "{}: /expression: model has rank 0 (no basis functions)",
+            bfm.display()
+        )
+    );
 }
 
 #[test]
@@ -169,6 +217,8 @@ fn parameters_keep_utf8_and_read_back_sorted_by_name() {
         ("zeta".into(), "σ² = 3 mm²".into()),
         ("alpha".into(), String::new()),
         ("mid".into(), "x".repeat(10_000)),
+        // Text that looks like the writer's escapes comes back as it was.
+        ("escapes".into(), r"\u{3c3} \u{5c} C:\faces\u{".into()),
     ];
     m.info.builder_name = "Gerig & Lüthi".into();
     let path = written(dir.path(), "params.h5", &m);
@@ -177,6 +227,26 @@ fn parameters_keep_utf8_and_read_back_sorted_by_name() {
     sorted.sort();
     assert_eq!(back.info.parameters, sorted);
     assert_eq!(back.info.builder_name, m.info.builder_name);
+}
+
+#[test]
+fn every_string_in_the_file_is_ascii() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut m = random_model(12, 2, 4);
+    m.info.parameters = vec![
+        ("kernel".into(), "w[mâchoire]·bspline3(level=-2)".into()),
+        ("sigma σ".into(), "σ² = 3 mm², 😀".into()),
+    ];
+    m.info.builder_name = "Gerig & Lüthi".into();
+    m.info.build_time = "13 avril 2015, 14 h 08 — CET".into();
+    let path = written(dir.path(), "utf8.h5", &m);
+    let Some((seen, bad)) = common::non_ascii_strings(&path) else {
+        return;
+    };
+    // 4 representer attributes, 3 modelinfo strings, 2 parameters.
+    assert_eq!(seen, 9);
+    assert!(bad.is_empty(), "{bad:#?}");
+    assert_eq!(statismo::read(&path).unwrap().info, m.info);
 }
 
 #[test]
