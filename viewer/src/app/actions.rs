@@ -1,0 +1,67 @@
+//! What buttons, keyboard shortcuts and menu entries do to the state; shared so that each
+//! way in behaves alike.
+
+use super::{Colouring, Layout, Viewer};
+
+impl Viewer {
+    /// Every coefficient drawn from the prior (independent standard normals).
+    pub fn random_sample(&mut self) {
+        for a in &mut self.alphas {
+            for x in a.iter_mut() {
+                *x = rand_distr_free::normal(&mut self.rng);
+            }
+        }
+        self.status = "random sample".into();
+        self.changed();
+    }
+
+    pub fn reset(&mut self) {
+        for a in &mut self.alphas {
+            a.iter_mut().for_each(|x| *x = 0.0);
+        }
+        self.status = "reset to the mean".into();
+        self.changed();
+    }
+
+    pub fn toggle_landmarks(&mut self) {
+        self.show_landmarks = !self.show_landmarks;
+        self.changed();
+    }
+
+    pub fn toggle_heat(&mut self) {
+        self.colouring = match self.colouring {
+            Colouring::Plain => Colouring::Heat,
+            Colouring::Heat => Colouring::Plain,
+        };
+        self.changed();
+    }
+
+    /// Switches the registration layout; the camera refits, since side by side is wider.
+    pub(super) fn set_layout(&mut self, layout: Layout) {
+        self.layout = layout;
+        self.frame = None;
+        self.changed();
+    }
+}
+
+impl Layout {
+    /// The next layout in the order the S key cycles through.
+    pub(super) fn next(self) -> Layout {
+        match self {
+            Layout::Overlay => Layout::SideBySide,
+            Layout::SideBySide => Layout::RegisteredOnly,
+            Layout::RegisteredOnly => Layout::TargetOnly,
+            Layout::TargetOnly => Layout::Overlay,
+        }
+    }
+}
+
+/// Standard normal draws without another dependency (Box–Muller).
+mod rand_distr_free {
+    use rand::Rng;
+    pub fn normal(rng: &mut impl Rng) -> f64 {
+        let u1: f64 = rng.random::<f64>().max(f64::MIN_POSITIVE);
+        let u2: f64 = rng.random();
+        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+    }
+}
