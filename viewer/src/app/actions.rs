@@ -2,13 +2,15 @@
 //! way in behaves alike.
 
 use super::{Colouring, Layout, Viewer};
+use rand::Rng;
+use rand_distr::StandardNormal;
 
 impl Viewer {
     /// Every coefficient drawn from the prior (independent standard normals).
     pub fn random_sample(&mut self) {
         for a in &mut self.alphas {
             for x in a.iter_mut() {
-                *x = rand_distr_free::normal(&mut self.rng);
+                *x = self.rng.sample(StandardNormal);
             }
         }
         self.status = "random sample".into();
@@ -53,15 +55,5 @@ impl Layout {
             Layout::RegisteredOnly => Layout::TargetOnly,
             Layout::TargetOnly => Layout::Overlay,
         }
-    }
-}
-
-/// Standard normal draws without another dependency (Box–Muller).
-mod rand_distr_free {
-    use rand::Rng;
-    pub fn normal(rng: &mut impl Rng) -> f64 {
-        let u1: f64 = rng.random::<f64>().max(f64::MIN_POSITIVE);
-        let u2: f64 = rng.random();
-        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
     }
 }
