@@ -568,12 +568,18 @@ pub fn headless_render_state() -> Result<RenderState, String> {
 mod tests {
     use super::*;
     use crate::scene::Item;
+    use std::io::Write;
 
     /// The shader's transform against its host twin `Camera::project`, and the occlusion
     /// queries against what is in front of what.
     #[test]
     fn gpu_view_matches_the_host_projection_and_depth() {
-        if std::env::var("FACEMORPH_BACKEND").as_deref() == Ok("cpu") {
+        if std::env::var("FACEMORPH_BACKEND").is_ok_and(|v| v.eq_ignore_ascii_case("cpu")) {
+            // Past the harness's output capture, as the integration tests' skips.
+            let _ = writeln!(
+                std::io::stderr(),
+                "skipping gpu_view_matches_the_host_projection_and_depth: FACEMORPH_BACKEND=cpu"
+            );
             return;
         }
         let rs = headless_render_state().expect("a wgpu device (lavapipe will do)");

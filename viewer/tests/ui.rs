@@ -1,6 +1,7 @@
 //! Headless UI tests with egui_kittest, rendered with wgpu (lavapipe here): open each kind of
 //! file, move a slider, check that the rendered image changes and matches a committed snapshot
-//! (`tests/snapshots/`; `UPDATE_SNAPSHOTS=1 cargo test` rewrites them).
+//! (`tests/snapshots/`; `UPDATE_SNAPSHOTS=1 cargo test` rewrites them). Every test here needs the
+//! device, so each skips under FACEMORPH_BACKEND=cpu.
 
 mod common;
 use common::Fixtures;
@@ -46,6 +47,9 @@ fn differing_pixels(a: &image::RgbaImage, b: &image::RgbaImage) -> usize {
 
 #[test]
 fn prior_slider_changes_the_face() {
+    if !common::gpu_tests_enabled() {
+        return;
+    }
     let f = Fixtures::new();
     let mut h = harness(Viewer::new(Some(&f.prior())));
     h.run();
@@ -78,6 +82,9 @@ fn prior_slider_changes_the_face() {
 
 #[test]
 fn keyboard_shortcuts_and_idle_frames() {
+    if !common::gpu_tests_enabled() {
+        return;
+    }
     let f = Fixtures::new();
     let mut h = harness(Viewer::new(Some(&f.prior())));
     h.run();
@@ -102,6 +109,9 @@ fn keyboard_shortcuts_and_idle_frames() {
 
 #[test]
 fn drag_orbits_the_view() {
+    if !common::gpu_tests_enabled() {
+        return;
+    }
     let f = Fixtures::new();
     let mut h = harness(Viewer::new(Some(&f.mesh_with_landmarks())));
     h.run();
@@ -121,6 +131,9 @@ fn drag_orbits_the_view() {
 
 #[test]
 fn mesh_with_landmarks() {
+    if !common::gpu_tests_enabled() {
+        return;
+    }
     let f = Fixtures::new();
     let mut h = harness(Viewer::new(Some(&f.mesh_with_landmarks())));
     h.run();
@@ -138,6 +151,9 @@ fn mesh_with_landmarks() {
 
 #[test]
 fn registration_folder() {
+    if !common::gpu_tests_enabled() {
+        return;
+    }
     let f = Fixtures::new();
     let mut h = harness(Viewer::new(Some(&f.registration())));
     h.run();
@@ -155,6 +171,9 @@ fn registration_folder() {
 
 #[test]
 fn corrupt_file_shows_the_error_panel() {
+    if !common::gpu_tests_enabled() {
+        return;
+    }
     let f = Fixtures::new();
     let bad = f.path("corrupt.h5");
     std::fs::write(&bad, b"definitely not HDF5").unwrap();
@@ -177,6 +196,9 @@ fn corrupt_file_shows_the_error_panel() {
 
 #[test]
 fn the_view_re_renders_only_on_change_and_uploads_only_new_meshes() {
+    if !common::gpu_tests_enabled() {
+        return;
+    }
     let f = Fixtures::new();
     let rs = render_state();
     let bad = f.path("bad.h5");
@@ -250,6 +272,9 @@ fn the_view_re_renders_only_on_change_and_uploads_only_new_meshes() {
 
 #[test]
 fn overlay_shows_the_target_only_where_it_is_in_front() {
+    if !common::gpu_tests_enabled() {
+        return;
+    }
     // The registration is the target tilted by 0.02·x: on the right (+x) it lies in front of
     // the target, on the left behind it. Overlay must show the registration's colour on the
     // right and the target's grey on the left, not a z-fighting mix.
@@ -274,6 +299,9 @@ fn overlay_shows_the_target_only_where_it_is_in_front() {
 
 #[test]
 fn landmark_labels_follow_the_depth_test() {
+    if !common::gpu_tests_enabled() {
+        return;
+    }
     // One landmark on the dome's apex, one under it (inside): from the front the dome hides the
     // second, from behind (the dome is one open sheet) both show.
     let f = Fixtures::new();
@@ -299,6 +327,9 @@ fn landmark_labels_follow_the_depth_test() {
 
 #[test]
 fn bfm_layout_has_expression_and_colour_sliders() {
+    if !common::gpu_tests_enabled() {
+        return;
+    }
     let f = Fixtures::new();
     let mut h = harness(Viewer::new(Some(&f.bfm())));
     h.run();
@@ -330,6 +361,9 @@ fn bfm_layout_has_expression_and_colour_sliders() {
 
 #[test]
 fn fit_folder_blends_the_rendering_over_the_photo() {
+    if !common::gpu_tests_enabled() {
+        return;
+    }
     let f = Fixtures::new();
     let mut h = harness(Viewer::new(Some(&f.fit())));
     h.run();
@@ -356,6 +390,9 @@ fn fit_folder_blends_the_rendering_over_the_photo() {
 
 #[test]
 fn files_open_in_the_background() {
+    if !common::gpu_tests_enabled() {
+        return;
+    }
     let f = Fixtures::new();
     let prior = f.prior();
     let mut h = harness(Viewer::new(Some(&f.mesh_with_landmarks())));

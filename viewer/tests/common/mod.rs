@@ -8,7 +8,26 @@ use facemorph::landmarks::{self, Landmark};
 use facemorph::mesh::TriangleMesh;
 use facemorph::statismo;
 use facemorph::statismo::ModelInfo;
+use std::io::Write;
 use std::path::{Path, PathBuf};
+
+/// Whether tests that render through wgpu run: not under FACEMORPH_BACKEND=cpu, which asks for
+/// a run without a GPU device, as the main crate's GPU tests read it. A missing device otherwise
+/// fails the test (in `render_state`) instead of passing it vacuously.
+pub fn gpu_tests_enabled() -> bool {
+    let cpu_only = std::env::var("FACEMORPH_BACKEND").is_ok_and(|v| v.eq_ignore_ascii_case("cpu"));
+    if cpu_only {
+        // libtest names each test's thread after the test.
+        let thread = std::thread::current();
+        let test = thread.name().unwrap_or("a GPU test");
+        // Past the harness's output capture, so that `cargo test` shows what did not run.
+        let _ = writeln!(
+            std::io::stderr(),
+            "skipping {test}: FACEMORPH_BACKEND=cpu and it renders through wgpu"
+        );
+    }
+    !cpu_only
+}
 
 /// A dome-shaped face stand-in: an n×n grid over [-50, 50]² with z = 40 - r²/100.
 pub fn dome(n: usize) -> TriangleMesh {
