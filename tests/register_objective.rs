@@ -2,11 +2,11 @@
 
 mod common;
 
+use facemorph::closest_point::{ClosestPoints, SurfaceIndex};
 use facemorph::gp::posterior::{isotropic, Observation};
 use facemorph::gp::{LowRankGp, Stop};
 use facemorph::gpu::Backend;
 use facemorph::kernel::Kernel;
-use facemorph::closest_point::{ClosestPoints, SurfaceIndex};
 use facemorph::register::huber::K;
 use facemorph::register::objective::{evaluate, ModelPoints};
 

@@ -2,12 +2,12 @@
 //! schedule of L-BFGS levels with decreasing regularisation, outlier and hole rejection, and
 //! line-landmark posteriors recomputed before every level.
 
-use crate::closest_point::{ClosestPoints, SurfaceIndex};
 use super::lbfgs;
 use super::lines::{closest_on_polyline, Lines};
 use super::objective::{evaluate, ModelPoints};
 use super::schedule::{default_levels, ibug_landmark_noise, Level};
 use crate::closest_point::gpu::ClosestPointGpu;
+use crate::closest_point::{ClosestPoints, SurfaceIndex};
 use crate::error::{Error, Result};
 use crate::gp::posterior::{isotropic, CoefficientPosterior, Observation};
 use crate::gp::LowRankGp;

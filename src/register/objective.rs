@@ -3,8 +3,8 @@
 //! yᵢ(α) = x̄ᵢ + Σₖ √λₖ φₖ(xᵢ) αₖ. The distance to a surface has gradient (y − CP(y))/d almost
 //! everywhere, so value and gradient are exact for the closest points found at each evaluation.
 
-use crate::closest_point::{Closest, ClosestPoints};
 use super::huber::huber;
+use crate::closest_point::{Closest, ClosestPoints};
 use crate::error::Result;
 use crate::gp::posterior::CoefficientPosterior;
 use crate::gp::LowRankGp;

@@ -2,8 +2,8 @@
 //! the registered neutral, say) moves the registered reference vertices by the displacement of the
 //! surface point each one landed on, brought back into the reference frame.
 
-use crate::closest_point::SurfaceIndex;
 use super::Registration;
+use crate::closest_point::SurfaceIndex;
 use crate::error::{Error, Result};
 use crate::mesh::TriangleMesh;
 
