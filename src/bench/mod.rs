@@ -32,3 +32,31 @@ pub fn machine() -> String {
         std::thread::available_parallelism().map_or(1, |n| n.get())
     )
 }
+
+/// Runs `exe ARGS…` (this crate's `facemorph` binary, answering a hidden `--one…` bench flag) and
+/// returns the fields of the `BENCH …` line it prints; on failure, its last line of stderr.
+pub fn child(mut cmd: std::process::Command) -> crate::Result<Vec<String>> {
+    let out = cmd
+        .output()
+        .map_err(|e| crate::Error::msg(format!("bench child failed: {e}")))?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    match text.lines().find(|l| l.starts_with("BENCH ")) {
+        Some(line) => Ok(line
+            .split_whitespace()
+            .skip(1)
+            .map(str::to_string)
+            .collect()),
+        None => Err(crate::Error::msg(
+            String::from_utf8_lossy(&out.stderr)
+                .lines()
+                .last()
+                .unwrap_or("no output")
+                .to_string(),
+        )),
+    }
+}
+
+/// The fields of a `BENCH` line as numbers (NaN where one does not parse).
+pub fn numbers(f: &[String]) -> Vec<f64> {
+    f.iter().map(|v| v.parse().unwrap_or(f64::NAN)).collect()
+}

@@ -64,28 +64,13 @@ impl SetupArgs {
     }
 }
 
-/// Run a bench child and return the fields of its `BENCH` line, or print why it failed.
-fn child_fields(mut cmd: std::process::Command, label: &str) -> Result<Option<Vec<String>>> {
-    let out = cmd
-        .output()
-        .map_err(|e| Error::msg(format!("bench child failed: {e}")))?;
-    let text = String::from_utf8_lossy(&out.stdout);
-    match text.lines().find(|l| l.starts_with("BENCH ")) {
-        Some(line) => Ok(Some(
-            line.split_whitespace()
-                .skip(1)
-                .map(str::to_string)
-                .collect(),
-        )),
-        None => {
-            println!(
-                "{label}: failed: {}",
-                String::from_utf8_lossy(&out.stderr)
-                    .lines()
-                    .last()
-                    .unwrap_or("")
-            );
-            Ok(None)
+/// A measurement in a child process, or None after printing why it failed.
+fn child_fields(cmd: std::process::Command, label: &str) -> Option<Vec<String>> {
+    match bench::child(cmd) {
+        Ok(f) => Some(f),
+        Err(e) => {
+            println!("{label}: failed: {e}");
+            None
         }
     }
 }
@@ -178,7 +163,7 @@ fn prior(args: &SetupArgs) -> Result<()> {
                 .arg(&args.config)
                 .arg("--landmarks")
                 .arg(&args.landmarks);
-            let Some(f) = child_fields(cmd, &format!("{size:>9} {backend}"))? else {
+            let Some(f) = child_fields(cmd, &format!("{size:>9} {backend}")) else {
                 continue;
             };
             let num = |i: usize| f[i].parse::<f64>().unwrap_or(f64::NAN);
@@ -229,10 +214,10 @@ fn register(args: &SetupArgs) -> Result<()> {
             if backend == "cpu" {
                 cmd.env("FACEMORPH_BACKEND", "cpu");
             }
-            let Some(f) = child_fields(cmd, &format!("{size:>9} {backend}"))? else {
+            let Some(f) = child_fields(cmd, &format!("{size:>9} {backend}")) else {
                 continue;
             };
-            let f: Vec<f64> = f.iter().map(|v| v.parse().unwrap_or(f64::NAN)).collect();
+            let f = bench::numbers(&f);
             times.push(f[1]);
             println!(
                 "{:>9} {:>6} {:>10.2} {:>8} {:>12.3} {:>10.0} {:>10.3}",

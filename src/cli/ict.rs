@@ -50,33 +50,7 @@ pub fn run(a: Args) -> Result<()> {
     let targets = ict::generate(&kit, &o)?;
     ict::write(&targets, &a.output)?;
     for t in &targets {
-        let expr = if t.truth.expression_weights.is_empty() {
-            "neutral".to_string()
-        } else {
-            t.truth
-                .expression_weights
-                .iter()
-                .map(|(n, w)| format!("{n} {w:.2}"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        };
-        let hole = t
-            .truth
-            .hole
-            .as_ref()
-            .map(|h| {
-                format!(
-                    "; hole r = {:.1} mm ({} triangles), noise σ = {} mm",
-                    h.radius, h.triangles_removed, t.truth.noise_sigma
-                )
-            })
-            .unwrap_or_default();
-        println!(
-            "{}: {} vertices, {} triangles; {expr}{hole}",
-            t.name,
-            t.mesh.positions.len(),
-            t.mesh.triangles.len()
-        );
+        println!("{}", t.describe());
     }
     println!(
         "ict-targets: wrote {} targets (seed {}) to {} in {:.2} s",

@@ -3,8 +3,6 @@
 use facemorph::gp::file::write_gp;
 use facemorph::gp::prior::{self, Method, Options};
 use facemorph::gpu::Backend;
-use facemorph::output::now;
-use facemorph::statismo::ModelInfo;
 use facemorph::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -73,29 +71,8 @@ pub fn run(a: Args) -> Result<()> {
     bar.finish_and_clear();
     let built = built?;
     let secs = t.elapsed().as_secs_f64();
+    let info = built.model_info(&o);
     let report = built.report;
-    let config_text = std::fs::read_to_string(&o.config).unwrap_or_default();
-    let info = ModelInfo {
-        build_time: now(),
-        builder_name: format!(
-            "facemorph {} prior ({:?})",
-            env!("CARGO_PKG_VERSION"),
-            o.method
-        ),
-        parameters: vec![
-            ("kernel".into(), built.kernel),
-            ("config".into(), config_text),
-            ("reference".into(), o.reference.display().to_string()),
-            (
-                "captured_variance".into(),
-                format!("{}", report.captured_fraction),
-            ),
-            (
-                "total_variance".into(),
-                format!("{}", report.total_variance),
-            ),
-        ],
-    };
     let n_points = built.gp.n_points();
     write_gp(&a.output, built.gp, info)?;
     println!(

@@ -438,3 +438,35 @@ pub fn write(targets: &[Synthetic], dir: &Path) -> Result<()> {
     }
     Ok(())
 }
+
+impl Synthetic {
+    /// One line: size, expressions and hole.
+    pub fn describe(&self) -> String {
+        let t = &self.truth;
+        let expr = if t.expression_weights.is_empty() {
+            "neutral".to_string()
+        } else {
+            t.expression_weights
+                .iter()
+                .map(|(n, w)| format!("{n} {w:.2}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let hole = t
+            .hole
+            .as_ref()
+            .map(|h| {
+                format!(
+                    "; hole r = {:.1} mm ({} triangles), noise σ = {} mm",
+                    h.radius, h.triangles_removed, t.noise_sigma
+                )
+            })
+            .unwrap_or_default();
+        format!(
+            "{}: {} vertices, {} triangles; {expr}{hole}",
+            self.name,
+            self.mesh.positions.len(),
+            self.mesh.triangles.len()
+        )
+    }
+}

@@ -53,11 +53,7 @@ impl LowRankGp {
         progress: impl FnMut(&pivoted_cholesky::Progress),
     ) -> Result<(Self, BuildReport)> {
         let km = KernelMatrix::new(kernel, &vertex_points(&reference.positions), backend)?;
-        let diag_total: f64 = km
-            .diagonal()
-            .iter()
-            .map(|m| m[0][0] + m[1][1] + m[2][2])
-            .sum();
+        let diag_total = trace(&km);
         let factor = pivoted_cholesky::pivoted_cholesky(&km, stop, progress)?;
         let eig = factor.into_eigen(1e-12);
         Self::from_eigen(reference, eig, diag_total, km.backend_name())
@@ -73,11 +69,7 @@ impl LowRankGp {
         rng: &mut impl Rng,
     ) -> Result<(Self, BuildReport)> {
         let km = KernelMatrix::new(kernel, &vertex_points(&reference.positions), backend)?;
-        let diag_total: f64 = km
-            .diagonal()
-            .iter()
-            .map(|m| m[0][0] + m[1][1] + m[2][2])
-            .sum();
+        let diag_total = trace(&km);
         let factor = nystrom::nystrom(&km, inducing, rng)?;
         let (mut gp, mut report) = Self::from_eigen(
             reference,
@@ -243,3 +235,11 @@ impl LowRankGp {
 }
 
 pub use pivoted_cholesky::Stop;
+
+/// Total prior variance: the trace of the 3N × 3N kernel matrix.
+fn trace(km: &KernelMatrix) -> f64 {
+    km.diagonal()
+        .iter()
+        .map(|m| m[0][0] + m[1][1] + m[2][2])
+        .sum()
+}

@@ -8,6 +8,7 @@ use crate::gpu::Backend;
 use crate::kernel::config::PriorConfig;
 use crate::landmarks;
 use crate::mesh::TriangleMesh;
+use crate::statismo::ModelInfo;
 use rand::SeedableRng;
 use std::path::{Path, PathBuf};
 
@@ -178,4 +179,32 @@ pub fn read_expression_fields(dir: &Path, reference: &TriangleMesh) -> Result<Ve
         return Err(Error::file(dir, "needs at least two expression shapes"));
     }
     Ok(fields)
+}
+
+impl Built {
+    /// The provenance a model file records: builder, kernel, config text, reference, variance.
+    pub fn model_info(&self, o: &Options) -> ModelInfo {
+        let config_text = std::fs::read_to_string(&o.config).unwrap_or_default();
+        ModelInfo {
+            build_time: crate::output::now(),
+            builder_name: format!(
+                "facemorph {} prior ({:?})",
+                env!("CARGO_PKG_VERSION"),
+                o.method
+            ),
+            parameters: vec![
+                ("kernel".into(), self.kernel.clone()),
+                ("config".into(), config_text),
+                ("reference".into(), o.reference.display().to_string()),
+                (
+                    "captured_variance".into(),
+                    format!("{}", self.report.captured_fraction),
+                ),
+                (
+                    "total_variance".into(),
+                    format!("{}", self.report.total_variance),
+                ),
+            ],
+        }
+    }
 }

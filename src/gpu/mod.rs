@@ -74,7 +74,7 @@ impl Context {
             compatible_surface: None,
             apply_limit_buckets: false,
         }))
-        .map_err(|e| Error::msg(format!("no adapter: {e}")))?;
+        .map_err(|e| Error::gpu(format!("no adapter: {e}")))?;
         let info = adapter.get_info();
         let al = adapter.limits();
         let limits = wgpu::Limits {
@@ -92,7 +92,7 @@ impl Context {
             memory_hints: wgpu::MemoryHints::Performance,
             trace: wgpu::Trace::Off,
         }))
-        .map_err(|e| Error::msg(format!("device request failed: {e}")))?;
+        .map_err(|e| Error::gpu(format!("device request failed: {e}")))?;
         Ok(Context {
             device,
             queue,
@@ -130,14 +130,14 @@ impl Context {
         }
         // Validate with naga first so a bad shader is an error, not a device-lost panic.
         let module = naga::front::wgsl::parse_str(source)
-            .map_err(|e| Error::msg(format!("WGSL parse error: {}", e.emit_to_string(source))))?;
+            .map_err(|e| Error::gpu(format!("WGSL parse error: {}", e.emit_to_string(source))))?;
         naga::valid::Validator::new(
             naga::valid::ValidationFlags::all(),
             naga::valid::Capabilities::empty(),
         )
         .validate(&module)
         .map_err(|e| {
-            Error::msg(format!(
+            Error::gpu(format!(
                 "WGSL validation error: {}",
                 e.emit_to_string(source)
             ))
@@ -197,7 +197,7 @@ impl Context {
                 }),
         );
         if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(Error::msg(format!("GPU pipeline creation failed: {e}")));
+            return Err(Error::gpu(format!("GPU pipeline creation failed: {e}")));
         }
         cache.insert(source.to_string(), p.clone());
         Ok(p)
@@ -206,7 +206,7 @@ impl Context {
     pub fn storage<T: bytemuck::Pod>(&self, data: &[T]) -> Result<wgpu::Buffer> {
         let bytes: &[u8] = bytemuck::cast_slice(data);
         if bytes.len() as u64 > self.max_binding() {
-            return Err(Error::msg(format!(
+            return Err(Error::gpu(format!(
                 "a {} MiB GPU buffer exceeds the device's {} MiB binding limit",
                 bytes.len() >> 20,
                 self.max_binding() >> 20
@@ -287,7 +287,7 @@ impl Context {
         enc.copy_buffer_to_buffer(out, 0, &staging, 0, out_bytes.max(16));
         self.queue.submit([enc.finish()]);
         if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(Error::msg(format!("GPU dispatch failed: {e}")));
+            return Err(Error::gpu(format!("GPU dispatch failed: {e}")));
         }
         let mut data = read_mapped(&self.device, &staging)?;
         data.truncate(out_bytes as usize);
@@ -308,13 +308,13 @@ pub fn read_mapped(device: &wgpu::Device, buffer: &wgpu::Buffer) -> Result<Vec<u
             submission_index: None,
             timeout: None,
         })
-        .map_err(|e| Error::msg(format!("GPU poll failed: {e}")))?;
+        .map_err(|e| Error::gpu(format!("GPU poll failed: {e}")))?;
     rx.recv()
-        .map_err(|_| Error::msg("GPU read-back was dropped"))?
-        .map_err(|e| Error::msg(format!("GPU read-back failed: {e}")))?;
+        .map_err(|_| Error::gpu("GPU read-back was dropped"))?
+        .map_err(|e| Error::gpu(format!("GPU read-back failed: {e}")))?;
     let data = slice
         .get_mapped_range()
-        .map_err(|e| Error::msg(format!("GPU read-back failed: {e}")))?
+        .map_err(|e| Error::gpu(format!("GPU read-back failed: {e}")))?
         .to_vec();
     buffer.unmap();
     Ok(data)

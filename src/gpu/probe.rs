@@ -60,11 +60,11 @@ pub fn check_loops(ctx: &Context) -> Result<()> {
     let n = 200_000;
     let (got, hash) = loop_count(ctx, n)?;
     if got != n || hash != expected_hash(n) {
-        crate::bail!(
+        return Err(crate::error::Error::gpu(format!(
             "the GPU driver {} stopped a {n}-iteration shader loop after {got}: results would be wrong \
              (Mesa < 25 lavapipe does this; install mesa-vulkan-drivers from bookworm-backports)",
             ctx.describe()
-        );
+        )));
     }
     Ok(())
 }

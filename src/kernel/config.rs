@@ -79,9 +79,9 @@ impl PriorConfig {
 
     pub fn parse(text: &str) -> Result<Self> {
         let c: PriorConfig =
-            toml::from_str(text).map_err(|e| Error::msg(e.message().to_string()))?;
+            toml::from_str(text).map_err(|e| Error::config(e.message().to_string()))?;
         if c.terms.is_empty() {
-            crate::bail!("the prior has no [[term]]");
+            return Err(Error::config("the prior has no [[term]]"));
         }
         Ok(c)
     }
@@ -101,16 +101,16 @@ impl PriorConfig {
                 Term::Gaussian { sigma, scale, .. } => Kernel::gaussian(sigma, scale),
                 Term::Bspline { level, scale, .. } => {
                     if !(scale.is_finite() && scale > 0.0) {
-                        crate::bail!(
+                        return Err(Error::config(format!(
                             "term {} (b-spline level {level}): scale must be positive, got {scale}",
                             i + 1
-                        );
+                        )));
                     }
                     scale * Kernel::bspline(level)
                 }
             };
             base.validate()
-                .map_err(|e| Error::msg(format!("term {}: {e}", i + 1)))?;
+                .map_err(|e| Error::config(format!("term {}: {e}", i + 1)))?;
             let names = t.regions();
             let k = if names.is_empty() {
                 base
@@ -128,11 +128,17 @@ impl PriorConfig {
             None => k,
             Some(s) => {
                 if !(0.0..=1.0).contains(&s.weight) {
-                    crate::bail!("symmetry weight must lie in [0, 1], got {}", s.weight);
+                    return Err(Error::config(format!(
+                        "symmetry weight must lie in [0, 1], got {}",
+                        s.weight
+                    )));
                 }
                 let len = s.normal.iter().map(|v| v * v).sum::<f64>().sqrt();
                 if !(len.is_finite() && len > 0.0) {
-                    crate::bail!("symmetry normal {:?} has no direction", s.normal);
+                    return Err(Error::config(format!(
+                        "symmetry normal {:?} has no direction",
+                        s.normal
+                    )));
                 }
                 let normal = s.normal.map(|v| v / len);
                 let sym = Kernel::Symmetric {
@@ -153,27 +159,33 @@ impl PriorConfig {
 
     fn region(&self, names: &[String], landmarks: Option<&[Landmark]>) -> Result<Region> {
         let Some(lms) = landmarks else {
-            crate::bail!("regions {names:?} need reference landmarks (--landmarks)");
+            return Err(Error::config(format!(
+                "regions {names:?} need reference landmarks (--landmarks)"
+            )));
         };
         let mut balls = Vec::new();
         for name in names {
             let Some(rule) = self.regions.iter().find(|r| &r.name == name) else {
-                crate::bail!("unknown region '{name}' (define it with [[region]])");
+                return Err(Error::config(format!(
+                    "unknown region '{name}' (define it with [[region]])"
+                )));
             };
             if !(rule.radius.is_finite() && rule.radius >= 0.0) {
-                crate::bail!("region '{name}': radius must be non-negative");
+                return Err(Error::config(format!(
+                    "region '{name}': radius must be non-negative"
+                )));
             }
             for id in &rule.landmarks {
                 let Some(l) = crate::landmarks::find(lms, id) else {
-                    crate::bail!(
+                    return Err(Error::config(format!(
                         "region '{name}' needs landmark '{id}', which the reference landmarks lack"
-                    );
+                    )));
                 };
                 balls.push((l.point, rule.radius));
             }
         }
         if !(self.region_falloff.is_finite() && self.region_falloff > 0.0) {
-            crate::bail!("region_falloff must be positive");
+            return Err(Error::config("region_falloff must be positive"));
         }
         Ok(Region {
             name: names.join("+"),

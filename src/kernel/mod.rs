@@ -122,7 +122,7 @@ impl Kernel {
 
     /// Reject kernels that are not positive definite by construction, or cannot be evaluated.
     pub fn validate(&self) -> Result<()> {
-        let bad = |m: String| Err(Error::msg(m));
+        let bad = |m: String| Err(Error::config(m));
         match self {
             Kernel::Gaussian { sigma, scale } => {
                 if !(sigma.is_finite() && *sigma > 0.0 && scale.is_finite() && *scale > 0.0) {

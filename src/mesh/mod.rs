@@ -257,3 +257,19 @@ pub(crate) fn one_line(s: &str) -> String {
     }
     out
 }
+
+/// Two triangles per cell of an `n × n` vertex grid laid out row by row (vertex j·n + i).
+pub fn grid_triangles(n: usize) -> Vec<[u32; 3]> {
+    let mut triangles = Vec::with_capacity(2 * n.saturating_sub(1).pow(2));
+    for j in 0..n.saturating_sub(1) {
+        for i in 0..n - 1 {
+            let a = (j * n + i) as u32;
+            let b = a + 1;
+            let c = a + n as u32;
+            let d = c + 1;
+            triangles.push([a, b, d]);
+            triangles.push([a, d, c]);
+        }
+    }
+    triangles
+}

@@ -344,3 +344,34 @@ pub fn register_with_progress(
         report,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_landmark_files_own_noise_is_carried_into_the_reference_frame() {
+        // Target frame = 2 × reference frame: the reference sees a quarter of the variance.
+        let to_ref: Similarity = (
+            [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            0.5,
+            [0.0; 3],
+        );
+        let given = Landmark {
+            id: "30".into(),
+            point: [0.0; 3],
+            noise: Some([[4.0, 0.0, 0.0], [0.0, 8.0, 0.0], [0.0, 0.0, 12.0]]),
+        };
+        let n = landmark_noise(&given, &to_ref, ibug_landmark_noise);
+        assert_eq!([n[0][0], n[1][1], n[2][2]], [1.0, 2.0, 3.0]);
+        // Without one, the iBUG default for the id applies (3 mm² for brows).
+        let brow = Landmark {
+            id: "19".into(),
+            point: [0.0; 3],
+            noise: None,
+        };
+        let n = landmark_noise(&brow, &to_ref, ibug_landmark_noise);
+        assert_eq!(n, isotropic(ibug_landmark_noise("19")));
+        assert_eq!(n[0][0], 3.0);
+    }
+}

@@ -52,17 +52,7 @@ pub fn symmetric_grid(n: usize, half_width: f64) -> TriangleMesh {
             positions.push([x, y, z]);
         }
     }
-    let mut triangles = Vec::new();
-    for j in 0..n - 1 {
-        for i in 0..n - 1 {
-            let a = (j * n + i) as u32;
-            let b = a + 1;
-            let c = a + n as u32;
-            let d = c + 1;
-            triangles.push([a, b, d]);
-            triangles.push([a, d, c]);
-        }
-    }
+    let triangles = facemorph::mesh::grid_triangles(n);
     TriangleMesh::new(positions, triangles).expect("valid grid")
 }
 

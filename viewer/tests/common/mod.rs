@@ -39,17 +39,7 @@ pub fn dome(n: usize) -> TriangleMesh {
             pos.push([x, y, 40.0 - (x * x + y * y) / 100.0]);
         }
     }
-    let mut tris = Vec::new();
-    for j in 0..n - 1 {
-        for i in 0..n - 1 {
-            let a = (j * n + i) as u32;
-            let b = a + 1;
-            let c = a + n as u32;
-            let d = c + 1;
-            tris.push([a, b, d]);
-            tris.push([a, d, c]);
-        }
-    }
+    let tris = facemorph::mesh::grid_triangles(n);
     TriangleMesh::new(pos, tris).unwrap()
 }
 
