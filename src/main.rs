@@ -46,6 +46,14 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // Die quietly of SIGPIPE like other Unix tools (`facemorph info m.h5 | head -1`) instead of
+    // panicking in println! on EPIPE; Rust ignores the signal by default. Files are written
+    // before anything is printed, so no output is lost either way.
+    #[cfg(unix)]
+    // SAFETY: setting a signal's disposition to the default before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let r = match Cli::parse().command {
         Command::Prior(a) => cli::prior::run(a),
         Command::ExpressionFields(a) => cli::expressions::run(a),

@@ -318,3 +318,30 @@ fn models_of_rank_0_are_refused() {
     let info = ok(&["info", &p("rank0.h5")]);
     assert!(info.contains("model has rank 0"), "{info}");
 }
+
+#[test]
+fn a_closed_stdout_ends_the_command_quietly() {
+    let d = tempfile::tempdir().unwrap();
+    let lms: Vec<facemorph::landmarks::Landmark> = (0..5000)
+        .map(|i| facemorph::landmarks::Landmark {
+            id: i.to_string(),
+            point: [i as f64, 0.0, 0.0],
+            noise: None,
+        })
+        .collect();
+    let path = d.path().join("many.json");
+    facemorph::landmarks::write(&path, &lms).unwrap();
+    for args in [vec!["info", path.to_str().unwrap()], vec!["--help"]] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_facemorph"))
+            .args(&args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert_ne!(out.status.code(), Some(101), "{args:?}: {err}");
+    }
+}

@@ -111,11 +111,14 @@ fn killed_run_resumes_to_identical_outputs_and_skips_corrupt_targets() {
     let names: Vec<String> = (0..8).map(|i| format!("t{i}")).collect();
 
     let full = facemorph().args(register_args(d, "full")).output().unwrap();
+    // One target is broken: the batch finishes the others, then says so and exits non-zero.
+    let err = String::from_utf8_lossy(&full.stderr);
+    assert!(!full.status.success(), "{err}");
     assert!(
-        full.status.success(),
-        "{}",
-        String::from_utf8_lossy(&full.stderr)
+        err.contains("broken: failed: ") && err.contains("broken.ply"),
+        "{err}"
     );
+    assert!(err.contains("1 of 9 targets failed"), "{err}");
     let broken: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("full/broken/report.json")).unwrap())
             .unwrap();
@@ -163,11 +166,14 @@ fn killed_run_resumes_to_identical_outputs_and_skips_corrupt_targets() {
     args.push("--resume".into());
     let resumed = facemorph().args(args).output().unwrap();
     assert!(
-        resumed.status.success(),
-        "{}",
+        !resumed.status.success(),
+        "the broken target still fails: {}",
         String::from_utf8_lossy(&resumed.stderr)
     );
-    assert!(String::from_utf8_lossy(&resumed.stdout).contains("(kept)"));
+    let out = String::from_utf8_lossy(&resumed.stdout);
+    assert!(out.contains("(kept)"));
+    // Kept results count as registered, not as failures.
+    assert!(out.contains("8 registered, 1 failed"), "{out}");
     for n in &names {
         let a = outputs(&d.join("full"), n);
         assert!(
@@ -204,7 +210,16 @@ fn shards_split_the_targets_without_overlap() {
             "2".into(),
         ]);
         let o = facemorph().args(args).output().unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        // Only the shard holding the broken target fails.
+        let has_broken = std::fs::read_dir(d.join(&out))
+            .unwrap()
+            .any(|e| e.unwrap().file_name() == "broken");
+        assert_eq!(
+            o.status.success(),
+            !has_broken,
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
         for e in std::fs::read_dir(d.join(&out)).unwrap() {
             seen.push(e.unwrap().file_name().to_string_lossy().to_string());
         }

@@ -61,7 +61,8 @@ impl batch::Progress for Bar {
             .set_message(format!("{name}: level {}/{levels}", level + 1));
     }
     fn failed(&self, name: &str, error: &Error) {
-        self.0.println(format!("{name}: failed: {error}"));
+        // Not `println`: a hidden bar (stderr not a terminal) would swallow the reason.
+        self.0.suspend(|| eprintln!("{name}: failed: {error}"));
     }
     fn finished_one(&self) {
         self.0.inc(1);
@@ -110,11 +111,18 @@ pub fn run(a: Args) -> Result<()> {
             r.name, r.status, r.mean, r.p95, r.secs
         );
     }
-    let failed = rows.iter().filter(|r| r.status != "ok").count();
+    // Kept results of a resumed run count as what they were.
+    let failed = rows.iter().filter(|r| !r.status.starts_with("ok")).count();
     println!(
         "{} registered, {failed} failed; results in {}",
         rows.len() - failed,
         b.output.display()
     );
+    if failed > 0 {
+        facemorph::bail!(
+            "{failed} of {} targets failed (reasons above and in their report.json)",
+            rows.len()
+        );
+    }
     Ok(())
 }
