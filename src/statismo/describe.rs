@@ -4,7 +4,7 @@
 use super::read::{
     claimed_len, descriptor, open_file, read_model, read_string, shape_text, type_name,
 };
-use super::{Problem, StatismoModel, RANK_0};
+use super::{InFile, StatismoModel, RANK_0};
 use crate::error::{Error, Result};
 use hdf5::types::TypeDescriptor;
 use hdf5::{Dataset, Group, LocationType};
@@ -60,7 +60,7 @@ fn preview(s: &str) -> String {
     format!("{p:?}")
 }
 
-fn walk(g: &Group, prefix: &str, out: &mut String) -> Problem<()> {
+fn walk(g: &Group, prefix: &str, out: &mut String) -> InFile<()> {
     let here = if prefix.is_empty() { "/" } else { prefix };
     list_attributes(g, here, out);
     let names = g.member_names().map_err(|e| format!("{here}: {e}"))?;
@@ -99,7 +99,7 @@ fn walk(g: &Group, prefix: &str, out: &mut String) -> Problem<()> {
     Ok(())
 }
 
-fn numbers_text(ds: &Dataset, t: &TypeDescriptor) -> Problem<String> {
+fn numbers_text(ds: &Dataset, t: &TypeDescriptor) -> InFile<String> {
     let values: Vec<String> = match t {
         TypeDescriptor::Integer(_) | TypeDescriptor::Unsigned(_) => ds
             .read_raw::<i64>()

@@ -10,13 +10,13 @@
 //! `posterior` carries on, so instead of refusing other characters, which would fail a run at
 //! its very end, the writer stores them as `\u{hex}` escapes and the reader turns them back.
 
-use super::Problem;
+use super::InFile;
 use hdf5::plist::CharEncoding;
 use hdf5::{Container, Datatype, Group};
 use std::fmt::Write as _;
 
 /// Writes `value`, [`escape`]d, as a string dataset of shape (1,).
-pub(super) fn write_string(parent: &Group, full: &str, value: &str) -> Problem<()> {
+pub(super) fn write_string(parent: &Group, full: &str, value: &str) -> InFile<()> {
     let name = full.rsplit('/').next().unwrap_or(full);
     let (dtype, bytes) = string_type(&escape(value)).map_err(|e| format!("{full}: {e}"))?;
     let ds = parent
@@ -41,7 +41,7 @@ pub(super) fn write_string(parent: &Group, full: &str, value: &str) -> Problem<(
     Ok(())
 }
 
-pub(super) fn write_string_attribute(parent: &Group, name: &str, value: &str) -> Problem<()> {
+pub(super) fn write_string_attribute(parent: &Group, name: &str, value: &str) -> InFile<()> {
     let (dtype, bytes) = string_type(value)?;
     // ASCII names keep the version-1 attribute message that pre-1.8 readers expect.
     let attr = parent
@@ -61,7 +61,7 @@ pub(super) fn write_string_attribute(parent: &Group, name: &str, value: &str) ->
 
 /// statismo's string type for `value` (fixed length = bytes + 1, null-terminated, ASCII) and
 /// the bytes to write with it.
-fn string_type(value: &str) -> Problem<(Datatype, Vec<u8>)> {
+fn string_type(value: &str) -> InFile<(Datatype, Vec<u8>)> {
     if let Some(c) = value.chars().find(|c| !c.is_ascii()) {
         return Err(format!("{c:?} is not ASCII, as statismo strings must be"));
     }
@@ -84,12 +84,7 @@ fn string_type(value: &str) -> Problem<(Datatype, Vec<u8>)> {
 
 /// The first of the `count` fixed-length strings in `c` (a dataset, or an attribute if
 /// `is_attr`), up to its first NUL, whatever its padding.
-pub(super) fn read_fixed(
-    c: &Container,
-    is_attr: bool,
-    count: usize,
-    full: &str,
-) -> Problem<String> {
+pub(super) fn read_fixed(c: &Container, is_attr: bool, count: usize, full: &str) -> InFile<String> {
     let dtype = c.dtype().map_err(|e| format!("{full}: {e}"))?;
     let size = dtype.size();
     let mut bytes = vec![0u8; size * count];

@@ -27,8 +27,9 @@ pub use describe::describe;
 pub use read::{open_file, read, read_from_group};
 pub use write::{create_file, write, write_in_group};
 
-/// What went wrong, before `Error::file` puts the file's name in front.
-type Problem<T> = std::result::Result<T, String>;
+/// A result whose error is about the file being read or written, before `Error::file` puts the
+/// file's name in front.
+type InFile<T> = std::result::Result<T, String>;
 
 /// A linear Gaussian model on a triangle mesh in statismo's layout:
 /// x = mean + basis · diag(sqrt(variance)) · α, plus isotropic noise.
@@ -77,7 +78,7 @@ impl StatismoModel {
 const RANK_0: &str = "model has rank 0 (no basis functions)";
 
 /// Everything the reader would refuse, refused before a byte is written.
-fn check(m: &StatismoModel) -> Problem<()> {
+fn check(m: &StatismoModel) -> InFile<()> {
     let n = m.points.len();
     if n == 0 {
         return Err("model has no points".into());
@@ -151,7 +152,7 @@ fn check(m: &StatismoModel) -> Problem<()> {
     no_nul("builder name", &m.info.builder_name)
 }
 
-fn finite(what: &str, values: &[f32]) -> Problem<()> {
+fn finite(what: &str, values: &[f32]) -> InFile<()> {
     match values.iter().position(|v| !v.is_finite()) {
         Some(i) => Err(format!("{what}: value {i} is {}", values[i])),
         None => Ok(()),
@@ -159,7 +160,7 @@ fn finite(what: &str, values: &[f32]) -> Problem<()> {
 }
 
 // A null-terminated string ends at its first NUL, so one inside would be cut off on reading.
-fn no_nul(what: &str, s: &str) -> Problem<()> {
+fn no_nul(what: &str, s: &str) -> InFile<()> {
     if s.contains('\0') {
         return Err(format!("{what} contains a NUL character"));
     }

@@ -5,7 +5,7 @@
 
 use super::h5_string::{read_fixed, unescape};
 use super::layout::{normalize_group, transpose_into};
-use super::{finite, ModelInfo, Problem, StatismoModel, RANK_0};
+use super::{finite, InFile, ModelInfo, StatismoModel, RANK_0};
 use crate::error::{Error, Result};
 use hdf5::types::{FloatSize, IntSize, TypeDescriptor, VarLenAscii, VarLenUnicode};
 use hdf5::{Container, Dataset, Group, Hyperslab, LocationType, SliceOrIndex};
@@ -56,7 +56,7 @@ pub fn open_file(path: &Path) -> Result<hdf5::File> {
 }
 
 /// The model under `group` and the statismo version it was read as.
-pub(super) fn read_model(file: &hdf5::File, group: &str) -> Problem<(StatismoModel, (i64, i64))> {
+pub(super) fn read_model(file: &hdf5::File, group: &str) -> InFile<(StatismoModel, (i64, i64))> {
     let prefix = normalize_group(group);
     let at = |name: &str| format!("{prefix}/{name}");
     let here = if prefix.is_empty() { "/" } else { &prefix };
@@ -183,7 +183,7 @@ pub(super) fn read_model(file: &hdf5::File, group: &str) -> Problem<(StatismoMod
     ))
 }
 
-fn sub_group(parent: &Group, full: &str) -> Problem<Group> {
+fn sub_group(parent: &Group, full: &str) -> InFile<Group> {
     let name = full.rsplit('/').next().unwrap_or(full);
     if !parent.link_exists(name) {
         return Err(format!("{full}: missing"));
@@ -193,7 +193,7 @@ fn sub_group(parent: &Group, full: &str) -> Problem<Group> {
         .map_err(|_| format!("{full}: not a group"))
 }
 
-fn dataset(parent: &Group, full: &str) -> Problem<Dataset> {
+fn dataset(parent: &Group, full: &str) -> InFile<Dataset> {
     let name = full.rsplit('/').next().unwrap_or(full);
     if !parent.link_exists(name) {
         return Err(format!("{full}: missing"));
@@ -213,7 +213,7 @@ fn vector_len(ds: &Dataset) -> Option<usize> {
     shape.iter().try_fold(1usize, |a, &d| a.checked_mul(d))
 }
 
-fn expect_vector(ds: &Dataset, full: &str, len: usize, what: &str) -> Problem<()> {
+fn expect_vector(ds: &Dataset, full: &str, len: usize, what: &str) -> InFile<()> {
     match vector_len(ds) {
         Some(l) if l == len => Ok(()),
         _ => Err(format!(
@@ -223,7 +223,7 @@ fn expect_vector(ds: &Dataset, full: &str, len: usize, what: &str) -> Problem<()
     }
 }
 
-pub(super) fn descriptor(c: &Container, full: &str) -> Problem<TypeDescriptor> {
+pub(super) fn descriptor(c: &Container, full: &str) -> InFile<TypeDescriptor> {
     c.dtype()
         .and_then(|t| t.to_descriptor())
         .map_err(|e| format!("{full}: unreadable type ({e})"))
@@ -233,7 +233,7 @@ pub(super) fn descriptor(c: &Container, full: &str) -> Problem<TypeDescriptor> {
 /// allocated for it: a corrupt header can claim any shape, and hdf5-metno's own element count
 /// overflows on some. Data stored as is must fit in the file; `packed` data (chunked datasets,
 /// which may be compressed) is allowed 1000 times the file's size.
-pub(super) fn claimed_len(c: &Container, full: &str, packed: bool) -> Problem<usize> {
+pub(super) fn claimed_len(c: &Container, full: &str, packed: bool) -> InFile<usize> {
     let shape = c.shape();
     let too_big = || {
         format!(
@@ -255,12 +255,12 @@ pub(super) fn claimed_len(c: &Container, full: &str, packed: bool) -> Problem<us
 }
 
 /// A zeroed buffer for the values of `ds`.
-fn buffer<T: Clone + Default>(ds: &Dataset, full: &str) -> Problem<Vec<T>> {
+fn buffer<T: Clone + Default>(ds: &Dataset, full: &str) -> InFile<Vec<T>> {
     Ok(vec![T::default(); claimed_len(ds, full, ds.is_chunked())?])
 }
 
 /// Float32 as stored (bitwise); float64 and integers converted. Every value must be finite.
-fn read_floats(ds: &Dataset, full: &str) -> Problem<Vec<f32>> {
+fn read_floats(ds: &Dataset, full: &str) -> InFile<Vec<f32>> {
     let values = match descriptor(ds, full)? {
         TypeDescriptor::Float(FloatSize::U4) => {
             let mut v = buffer::<f32>(ds, full)?;
@@ -285,7 +285,7 @@ fn read_floats(ds: &Dataset, full: &str) -> Problem<Vec<f32>> {
     Ok(values)
 }
 
-fn read_ints(ds: &Dataset, full: &str) -> Problem<Vec<i64>> {
+fn read_ints(ds: &Dataset, full: &str) -> InFile<Vec<i64>> {
     match descriptor(ds, full)? {
         TypeDescriptor::Integer(_) | TypeDescriptor::Unsigned(_) => {
             let mut v = buffer::<i64>(ds, full)?;
@@ -302,7 +302,7 @@ fn read_ints(ds: &Dataset, full: &str) -> Problem<Vec<i64>> {
 
 /// The (3N, r) row-major basis as column-major, read in blocks of rows so that no second full
 /// copy is ever held.
-fn read_basis(ds: &Dataset, full: &str, len: usize, rank: usize) -> Problem<Vec<f32>> {
+fn read_basis(ds: &Dataset, full: &str, len: usize, rank: usize) -> InFile<Vec<f32>> {
     // The shape was checked to be (len, rank).
     let mut basis = buffer::<f32>(ds, full)?;
     if basis.is_empty() {
@@ -349,7 +349,7 @@ fn read_basis(ds: &Dataset, full: &str, len: usize, rank: usize) -> Problem<Vec<
     Ok(basis)
 }
 
-fn read_version(file: &hdf5::File, base: &Group, prefix: &str) -> Problem<(i64, i64)> {
+fn read_version(file: &hdf5::File, base: &Group, prefix: &str) -> InFile<(i64, i64)> {
     let (group, at) = if base.link_exists("version") {
         (base.group("version"), format!("{prefix}/version"))
     } else if file.link_exists("version") {
@@ -358,7 +358,7 @@ fn read_version(file: &hdf5::File, base: &Group, prefix: &str) -> Problem<(i64, 
         return Ok((0, 9));
     };
     let group = group.map_err(|_| format!("{at}: not a group"))?;
-    let read = |name: &str| -> Problem<i64> {
+    let read = |name: &str| -> InFile<i64> {
         let full = format!("{at}/{name}");
         let ds = dataset(&group, &full)?;
         expect_vector(&ds, &full, 1, "1")?;
@@ -367,14 +367,14 @@ fn read_version(file: &hdf5::File, base: &Group, prefix: &str) -> Problem<(i64, 
     Ok((read("majorVersion")?, read("minorVersion")?))
 }
 
-fn read_info(base: &Group, prefix: &str) -> Problem<ModelInfo> {
+fn read_info(base: &Group, prefix: &str) -> InFile<ModelInfo> {
     let mut info = ModelInfo::default();
     if !base.link_exists("modelinfo") {
         return Ok(info);
     }
     let at = format!("{prefix}/modelinfo");
     let modelinfo = sub_group(base, &at)?;
-    let text = |g: &Group, full: &str| -> Problem<Option<String>> {
+    let text = |g: &Group, full: &str| -> InFile<Option<String>> {
         let name = full.rsplit('/').next().unwrap_or(full);
         if !g.link_exists(name) {
             return Ok(None);
@@ -411,7 +411,7 @@ fn read_info(base: &Group, prefix: &str) -> Problem<ModelInfo> {
 
 /// The first element of a string dataset or attribute, fixed or variable length; numbers are
 /// formatted, since other tools store numeric parameters as numbers.
-pub(super) fn read_string(c: &Container, is_attr: bool, full: &str) -> Problem<String> {
+pub(super) fn read_string(c: &Container, is_attr: bool, full: &str) -> InFile<String> {
     // Strings are small: the generous limit spares asking a dataset for its layout.
     let count = claimed_len(c, full, true)?;
     if count == 0 {

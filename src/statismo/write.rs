@@ -2,7 +2,7 @@
 
 use super::h5_string::{escape, write_string, write_string_attribute};
 use super::layout::{normalize_group, transpose_into};
-use super::{check, Problem, StatismoModel};
+use super::{check, InFile, StatismoModel};
 use crate::error::{Error, Result};
 use hdf5::{Extents, Group};
 use std::path::{Path, PathBuf};
@@ -58,7 +58,7 @@ const REPRESENTER_ATTRIBUTES: [(&str, &str); 4] = [
     ("version/minorVersion", "9"),
 ];
 
-fn write_model(file: &hdf5::File, group: &str, m: &StatismoModel) -> Problem<()> {
+fn write_model(file: &hdf5::File, group: &str, m: &StatismoModel) -> InFile<()> {
     let prefix = normalize_group(group);
     let base = open_or_create_groups(file, &prefix)?;
     let n = m.points.len();
@@ -141,7 +141,7 @@ fn write_model(file: &hdf5::File, group: &str, m: &StatismoModel) -> Problem<()>
     Ok(())
 }
 
-fn open_or_create_groups(file: &hdf5::File, prefix: &str) -> Problem<Group> {
+fn open_or_create_groups(file: &hdf5::File, prefix: &str) -> InFile<Group> {
     let mut g = file.group("/").map_err(|e| format!("/: {e}"))?;
     let mut here = String::new();
     for name in prefix.split('/').filter(|c| !c.is_empty()) {
@@ -156,7 +156,7 @@ fn open_or_create_groups(file: &hdf5::File, prefix: &str) -> Problem<Group> {
     Ok(g)
 }
 
-fn new_group(parent: &Group, full: &str) -> Problem<Group> {
+fn new_group(parent: &Group, full: &str) -> InFile<Group> {
     let name = full.rsplit('/').next().unwrap_or(full);
     parent
         .create_group(name)
@@ -168,7 +168,7 @@ fn write_numbers<T: hdf5::H5Type>(
     full: &str,
     shape: impl Into<Extents>,
     data: &[T],
-) -> Problem<()> {
+) -> InFile<()> {
     let name = full.rsplit('/').next().unwrap_or(full);
     parent
         .new_dataset::<T>()

@@ -1,1 +1,0 @@
-//! Statistical models of shape and colour, and the files they live in.
