@@ -345,3 +345,66 @@ fn a_closed_stdout_ends_the_command_quietly() {
         assert_ne!(out.status.code(), Some(101), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn option_values_out_of_range_are_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let mesh = d.path().join("grid.ply");
+    common::symmetric_grid(6, 40.0).write(&mesh).unwrap();
+    let m = mesh.to_str().unwrap();
+    let cfg = config("gaussian-prior.toml");
+    let out = d.path().join("p.h5");
+    let o = out.to_str().unwrap();
+    // A negative number reaches our own check instead of clap's "unexpected argument '-0'".
+    fails(
+        &[
+            "prior",
+            "--reference",
+            m,
+            "--config",
+            &cfg,
+            "--variance",
+            "-0.5",
+            "-o",
+            o,
+        ],
+        "--variance",
+    );
+    fails(
+        &[
+            "prior",
+            "--reference",
+            m,
+            "--config",
+            &cfg,
+            "--method",
+            "nystrom",
+            "--inducing",
+            "0",
+            "-o",
+            o,
+        ],
+        "--inducing",
+    );
+    assert!(!out.exists());
+    for bad in ["NaN", "-1"] {
+        let r = facemorph(&[
+            "register",
+            "--prior",
+            o,
+            "--reference-landmarks",
+            m,
+            "--targets",
+            m,
+            "-o",
+            o,
+            "--hole-distance",
+            bad,
+        ]);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(
+            !r.status.success() && err.contains("--hole-distance"),
+            "{bad}: {err}"
+        );
+    }
+}

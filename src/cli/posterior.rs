@@ -17,7 +17,7 @@ pub struct Args {
     #[arg(long)]
     targets: PathBuf,
     /// Landmark noise variance in mm² where the target file gives none.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     noise: f64,
     #[arg(short, long)]
     output: PathBuf,

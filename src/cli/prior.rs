@@ -24,7 +24,7 @@ pub struct Args {
     #[arg(long, default_value_t = 1000)]
     rank: usize,
     /// Stop earlier, once this fraction of the total variance is captured (e.g. 0.99).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     variance: Option<f64>,
     /// Low-rank method.
     #[arg(long, value_enum, default_value = "pivoted-cholesky")]

@@ -39,11 +39,19 @@ pub struct Args {
     #[arg(long, default_value_t = 20)]
     iterations: usize,
     /// Drop points whose closest target point is within this distance (mm) of a hole or border.
-    #[arg(long, default_value_t = 8.0)]
+    #[arg(long, default_value_t = 8.0, value_parser = non_negative, allow_negative_numbers = true)]
     hole_distance: f64,
     /// Skip the comparison pictures.
     #[arg(long)]
     no_pictures: bool,
+}
+
+/// A finite distance ≥ 0 (NaN or a negative distance would silently change what is rejected).
+fn non_negative(s: &str) -> std::result::Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(format!("'{s}' is not a finite distance >= 0 (mm)")),
+    }
 }
 
 /// The batch's progress as a terminal progress bar.

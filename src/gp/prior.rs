@@ -74,6 +74,9 @@ pub fn build(o: &Options, progress: impl FnMut(&Progress)) -> Result<Built> {
     if o.rank == 0 {
         crate::bail!("--rank must be at least 1");
     }
+    if o.inducing == Some(0) {
+        crate::bail!("--inducing must be at least 1");
+    }
     let stop = Stop {
         max_rank: o.rank,
         variance: o.variance.unwrap_or(1.0),

@@ -40,8 +40,13 @@ static CONTEXT: OnceLock<Option<Context>> = OnceLock::new();
 pub fn context() -> Option<&'static Context> {
     CONTEXT
         .get_or_init(|| {
-            if std::env::var("FACEMORPH_BACKEND").is_ok_and(|v| v.eq_ignore_ascii_case("cpu")) {
-                return None;
+            match std::env::var("FACEMORPH_BACKEND") {
+                Ok(v) if v.eq_ignore_ascii_case("cpu") => return None,
+                Ok(v) if v.is_empty() || ["gpu", "auto"].iter().any(|k| v.eq_ignore_ascii_case(k)) => {}
+                Ok(v) => eprintln!(
+                    "warning: FACEMORPH_BACKEND={v:?} is none of cpu, gpu, auto; using the GPU if there is one"
+                ),
+                Err(_) => {}
             }
             match Context::new().and_then(|c| probe::check_loops(&c).map(|_| c)) {
                 Ok(c) => Some(c),
