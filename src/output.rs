@@ -5,13 +5,27 @@ use crate::error::{Error, Result};
 use std::path::{Path, PathBuf};
 
 /// Write through a temporary file beside `path` and rename it into place, so a killed run never
-/// leaves a half-written output under the real name.
+/// leaves a half-written output under the real name. A symbolic link is followed on purpose (the
+/// file it points to is replaced, the link stays); an existing path that is not a regular file — a
+/// device such as `/dev/null`, a FIFO, a folder — is refused rather than replaced by the rename.
 pub fn write_atomic(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let path = &resolve_links(path)?;
+    if let Ok(m) = std::fs::metadata(path) {
+        if !m.is_file() {
+            return Err(Error::file(
+                path,
+                "exists and is not a regular file (a device, FIFO or folder): not replaced",
+            ));
+        }
+    }
     let dir = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, e))?;
+    std::fs::create_dir_all(dir).map_err(|e| {
+        let why = format!("cannot create its folder {}: {e}", dir.display());
+        Error::file(path, std::io::Error::new(e.kind(), why))
+    })?;
     let name = path
         .file_name()
         .ok_or_else(|| Error::file(path, "not a file name"))?;
@@ -25,12 +39,30 @@ pub fn write_atomic(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Res
         name.to_string_lossy(),
         std::process::id()
     ));
-    let r = write(&tmp);
+    let r =
+        write(&tmp).and_then(|()| std::fs::rename(&tmp, path).map_err(|e| Error::file(path, e)));
     if r.is_err() {
         let _ = std::fs::remove_file(&tmp);
-        return r;
     }
-    std::fs::rename(&tmp, path).map_err(|e| Error::file(path, e))
+    r
+}
+
+/// `path`, or the file its chain of symbolic links ends at (which need not exist yet).
+fn resolve_links(path: &Path) -> Result<PathBuf> {
+    let mut p = path.to_path_buf();
+    for _ in 0..40 {
+        match std::fs::symlink_metadata(&p) {
+            Ok(m) if m.file_type().is_symlink() => {
+                let target = std::fs::read_link(&p).map_err(|e| Error::file(&p, e))?;
+                p = match p.parent() {
+                    Some(dir) if target.is_relative() => dir.join(target),
+                    _ => target,
+                };
+            }
+            _ => return Ok(p),
+        }
+    }
+    Err(Error::file(path, "too many levels of symbolic links"))
 }
 
 /// The current time as RFC 3339 UTC (model files record when they were built).
@@ -60,4 +92,55 @@ fn civil_from_days(z: i64) -> (i64, u32, u32) {
     let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
     let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
     (yoe + era * 400 + i64::from(m <= 2), m, d)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn put(path: &Path, text: &str) -> Result<()> {
+        write_atomic(path, |tmp| {
+            std::fs::write(tmp, text).map_err(|e| Error::file(tmp, e))
+        })
+    }
+
+    #[test]
+    fn special_files_are_refused_and_links_followed() {
+        use std::os::unix::fs::FileTypeExt;
+        let d = tempfile::tempdir().unwrap();
+        // A device: refused, and it stays a device.
+        let e = put(Path::new("/dev/null"), "x").unwrap_err();
+        assert!(e.to_string().contains("not a regular file"), "{e}");
+        assert!(std::fs::metadata("/dev/null")
+            .unwrap()
+            .file_type()
+            .is_char_device());
+        // A FIFO.
+        let fifo = d.path().join("pipe.json");
+        let c = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+        assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+        assert!(put(&fifo, "x").is_err());
+        assert!(std::fs::metadata(&fifo).unwrap().file_type().is_fifo());
+        // A folder.
+        assert!(put(d.path(), "x").is_err());
+        // A symlink: the file it points at gets the content, the link stays a link.
+        let real = d.path().join("real.txt");
+        std::fs::write(&real, "old").unwrap();
+        let link = d.path().join("link.txt");
+        std::os::unix::fs::symlink("real.txt", &link).unwrap();
+        put(&link, "new").unwrap();
+        assert_eq!(std::fs::read_to_string(&real).unwrap(), "new");
+        assert!(std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink());
+        // Nothing temporary is left behind, also after a failed write.
+        let _ = write_atomic(&d.path().join("f.txt"), |_| Err(Error::msg("no")));
+        let left: Vec<_> = std::fs::read_dir(d.path())
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_name().to_string_lossy().contains(".partial"))
+            .collect();
+        assert!(left.is_empty(), "{left:?}");
+    }
 }

@@ -77,6 +77,19 @@ fn prior_sample_posterior_info() {
         &p("prior.h5"),
     ]);
     assert!(out.contains("rank 40"), "{out}");
+    // A huge sample count asks for --force before writing anything.
+    fails(
+        &[
+            "sample",
+            &p("prior.h5"),
+            "-n",
+            "100000000",
+            "-o",
+            &p("many"),
+        ],
+        "--force",
+    );
+    assert!(!d.join("many").exists());
     let info = ok(&["info", &p("prior.h5")]);
     assert!(info.contains("225") && info.contains("40"), "{info}");
 

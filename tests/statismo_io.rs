@@ -680,7 +680,9 @@ fn write_refuses_inconsistent_models_and_keeps_the_old_file() {
         .map(|e| e.unwrap().file_name())
         .collect();
     assert_eq!(names, ["bad.h5"]);
-    let unwritable = dir.path().join("no_such_dir").join("m.h5");
+    // Like every output, a missing folder is created; a path below a file cannot be.
+    statismo::write(&dir.path().join("new_dir").join("m.h5"), &good).unwrap();
+    let unwritable = path.join("m.h5");
     let err = statismo::write(&unwritable, &good).unwrap_err().to_string();
     assert!(err.contains(&unwritable.display().to_string()), "{err}");
 }

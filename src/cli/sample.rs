@@ -13,6 +13,9 @@ pub struct Args {
     model: PathBuf,
     #[arg(short, default_value_t = 8)]
     n: usize,
+    /// Write more than 1000 samples.
+    #[arg(long)]
+    force: bool,
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Output folder.
@@ -22,6 +25,14 @@ pub struct Args {
 
 pub fn run(a: Args) -> Result<()> {
     let (gp, _) = read_gp(&a.model)?;
+    if a.n > 1000 && !a.force {
+        let bytes = gp.reference.to_ply_bytes().len() as f64 * a.n as f64;
+        facemorph::bail!(
+            "-n {} writes about {:.1} GB of meshes; pass --force to go ahead",
+            a.n,
+            bytes / 1e9
+        );
+    }
     let out = &a.output;
     std::fs::create_dir_all(out).map_err(|e| Error::file(out, e))?;
     let mut rng = rand::rngs::StdRng::seed_from_u64(a.seed);

@@ -11,23 +11,15 @@ use std::path::{Path, PathBuf};
 /// one is complete (it is written beside it, then renamed).
 pub fn write(path: &Path, m: &StatismoModel) -> Result<()> {
     check(m).map_err(|p| Error::file(path, p))?;
-    let name = path
-        .file_name()
-        .ok_or_else(|| Error::file(path, "not a file name"))?;
-    let partial = path.with_file_name(format!(".{}.partial", name.to_string_lossy()));
-    let file = create_file(&partial)
-        .map_err(|_| Error::file(path, format!("cannot create {}", partial.display())))?;
-    let written = write_model(&file, "", m);
-    let closed = file
-        .close()
-        .map_err(|e| format!("cannot finish writing: {e}"));
-    let renamed =
-        || std::fs::rename(&partial, path).map_err(|e| format!("cannot rename the new file: {e}"));
-    if let Err(problem) = written.and(closed).and_then(|()| renamed()) {
-        let _ = std::fs::remove_file(&partial);
-        return Err(Error::file(path, problem));
-    }
-    Ok(())
+    crate::output::write_atomic(path, |tmp| {
+        let file = create_file(tmp)
+            .map_err(|_| Error::file(path, format!("cannot create {}", tmp.display())))?;
+        let written = write_model(&file, "", m);
+        let closed = file
+            .close()
+            .map_err(|e| format!("cannot finish writing: {e}"));
+        written.and(closed).map_err(|p| Error::file(path, p))
+    })
 }
 
 /// Writes `m` under `group` ("" or "/" = the root; "shape" = /shape, as BFM-2017 lays out
