@@ -7,13 +7,20 @@ use crate::mesh::{decimate, TriangleMesh};
 use std::path::PathBuf;
 use std::time::Instant;
 
-/// What the prior benchmarks build.
-#[derive(Clone, Debug)]
+/// What the prior and registration benchmarks build (also the options of `facemorph bench`).
+#[derive(Clone, Debug, clap::Args)]
 pub struct Setup {
+    #[arg(long, default_value = "data/example/reference.ply")]
     pub reference: PathBuf,
-    pub landmarks: Option<PathBuf>,
+    #[arg(long, default_value = "data/example/reference.json")]
+    pub landmarks: PathBuf,
+    #[arg(long, default_value = "assets/face-prior.toml")]
     pub config: PathBuf,
+    #[arg(long, default_value_t = 1000)]
     pub rank: usize,
+    /// Vertex counts to run (decimated from the reference; larger than it = full).
+    #[arg(long, value_delimiter = ',', default_value = "10000,1000000")]
+    pub sizes: Vec<usize>,
 }
 
 impl Setup {
@@ -21,7 +28,7 @@ impl Setup {
     pub fn options(&self, reference: PathBuf, backend: Backend) -> Options {
         Options {
             reference,
-            landmarks: self.landmarks.clone(),
+            landmarks: Some(self.landmarks.clone()),
             config: self.config.clone(),
             rank: self.rank,
             variance: None,

@@ -12,7 +12,7 @@ pub enum Args {
     /// Algorithm 1 at ~10k and full resolution with a rank-1000 face prior, GPU and CPU twin.
     Register {
         #[command(flatten)]
-        setup: SetupArgs,
+        setup: Setup,
         /// Internal: run one measurement on this prior.
         #[arg(long, hide = true)]
         one_prior: Option<PathBuf>,
@@ -20,7 +20,7 @@ pub enum Args {
     /// The face prior to rank 1000 at ~10k and full resolution, GPU and CPU twin.
     Prior {
         #[command(flatten)]
-        setup: SetupArgs,
+        setup: Setup,
         /// Internal: run one measurement in this process.
         #[arg(long, hide = true)]
         one: Option<usize>,
@@ -36,32 +36,6 @@ pub enum Args {
         #[arg(long)]
         data: Option<PathBuf>,
     },
-}
-
-#[derive(clap::Args)]
-pub struct SetupArgs {
-    #[arg(long, default_value = "data/example/reference.ply")]
-    reference: PathBuf,
-    #[arg(long, default_value = "data/example/reference.json")]
-    landmarks: PathBuf,
-    #[arg(long, default_value = "assets/face-prior.toml")]
-    config: PathBuf,
-    #[arg(long, default_value_t = 1000)]
-    rank: usize,
-    /// Vertex counts to run (decimated from the reference; larger than it = full).
-    #[arg(long, value_delimiter = ',', default_value = "10000,1000000")]
-    sizes: Vec<usize>,
-}
-
-impl SetupArgs {
-    fn setup(&self) -> Setup {
-        Setup {
-            reference: self.reference.clone(),
-            landmarks: Some(self.landmarks.clone()),
-            config: self.config.clone(),
-            rank: self.rank,
-        }
-    }
 }
 
 /// A measurement in a child process, or None after printing why it failed.
@@ -96,7 +70,7 @@ pub fn run(a: Args) -> Result<()> {
             one: Some(size),
             backend,
         } => {
-            let r = bench::prior::measure(&setup.setup(), size, backend)?;
+            let r = bench::prior::measure(&setup, size, backend)?;
             println!(
                 "BENCH {} {} {:.3} {:.1} {:.6} {}",
                 r.vertices,
@@ -131,7 +105,7 @@ pub fn run(a: Args) -> Result<()> {
     }
 }
 
-fn prior(args: &SetupArgs) -> Result<()> {
+fn prior(args: &Setup) -> Result<()> {
     let exe = own_exe()?;
     println!("machine: {}", bench::machine());
     println!(
@@ -187,7 +161,7 @@ fn prior(args: &SetupArgs) -> Result<()> {
 /// Algorithm 1's whole schedule and its time per L-BFGS iteration at each size, closest points on
 /// the GPU stage and on the CPU twin. The target is a random face of the prior itself, moved by a
 /// similarity.
-fn register(args: &SetupArgs) -> Result<()> {
+fn register(args: &Setup) -> Result<()> {
     let exe = own_exe()?;
     println!("machine: {}", bench::machine());
     println!(
@@ -203,7 +177,7 @@ fn register(args: &SetupArgs) -> Result<()> {
             .prefix("facemorph-bench-register-")
             .tempdir()
             .map_err(|e| Error::msg(format!("temporary folder: {e}")))?;
-        let prior_path = bench::register::prepare(&args.setup(), size, dir.path())?;
+        let prior_path = bench::register::prepare(args, size, dir.path())?;
         let mut times = Vec::new();
         for backend in ["gpu", "cpu"] {
             let mut cmd = std::process::Command::new(&exe);

@@ -12,19 +12,7 @@ use std::path::PathBuf;
 pub enum Args {
     /// Landmark distances per face region (the paper's Table I): reference landmarks carried to
     /// each registration vs. the target's landmarks of the same id. Writes OUT/eval-landmarks.json.
-    Landmarks {
-        /// The registration output folder (register -o).
-        #[arg(long)]
-        registrations: PathBuf,
-        /// The targets registered (folder or manifest, as given to register).
-        #[arg(long)]
-        targets: PathBuf,
-        #[arg(long)]
-        reference_landmarks: PathBuf,
-        /// The prior registered with (its representer is the reference), or the reference mesh.
-        #[arg(long)]
-        prior: PathBuf,
-    },
+    Landmarks(LandmarkArgs),
     /// Per-vertex error against known correspondence: TRUTH/<name>.ply in the reference topology.
     /// Writes OUT/eval-correspondence.json.
     Correspondence {
@@ -43,19 +31,9 @@ fn notes(skipped: &[Skipped]) {
 
 pub fn run(a: Args) -> Result<()> {
     match a {
-        Args::Landmarks {
-            registrations,
-            targets,
-            reference_landmarks,
-            prior,
-        } => {
-            let out = registrations.join("eval-landmarks.json");
-            let eval = landmarks(&LandmarkArgs {
-                registrations,
-                targets,
-                reference_landmarks,
-                prior,
-            })?;
+        Args::Landmarks(a) => {
+            let out = a.registrations.join("eval-landmarks.json");
+            let eval = landmarks(&a)?;
             notes(&eval.skipped);
             println!(
                 "{:<24} {:>4} {:>10} {:>10}",

@@ -13,16 +13,8 @@ pub struct Args {
     /// The extracted ICT FaceKit folder (ict_facekit/ from ict-facekit.tar.xz).
     #[arg(long)]
     facekit: PathBuf,
-    #[arg(short, default_value_t = 20)]
-    n: usize,
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    /// How many targets get a hole (10–15 mm radius) and vertex noise.
-    #[arg(long, default_value_t = 4)]
-    holes: usize,
-    /// σ (mm) of the Gaussian vertex noise on the holed targets.
-    #[arg(long, default_value_t = 0.1)]
-    noise: f64,
+    #[command(flatten)]
+    options: GenOptions,
     /// Crop to FaceKit vertices 0..N (9409: the full face area; 6706: the narrow one).
     #[arg(long, default_value_t = FACE_VERTICES)]
     face_vertices: usize,
@@ -41,13 +33,7 @@ pub fn run(a: Args) -> Result<()> {
         kit.neutral.triangles.len(),
         t0.elapsed().as_secs_f64()
     );
-    let o = GenOptions {
-        n: a.n,
-        seed: a.seed,
-        holes: a.holes,
-        noise: a.noise,
-    };
-    let targets = ict::generate(&kit, &o)?;
+    let targets = ict::generate(&kit, &a.options)?;
     ict::write(&targets, &a.output)?;
     for t in &targets {
         println!("{}", t.describe());
@@ -55,7 +41,7 @@ pub fn run(a: Args) -> Result<()> {
     println!(
         "ict-targets: wrote {} targets (seed {}) to {} in {:.2} s",
         targets.len(),
-        a.seed,
+        a.options.seed,
         a.output.display(),
         t0.elapsed().as_secs_f64()
     );

@@ -2,56 +2,16 @@
 //! and a summary table (the runner is `facemorph::register::batch`).
 
 use facemorph::error::Error;
-use facemorph::register::batch::{self, parse_shard, Batch};
-use facemorph::register::Options;
+use facemorph::register::batch::{self, Batch};
 use facemorph::Result;
 use indicatif::{ProgressBar, ProgressStyle};
-use std::path::PathBuf;
 
 /// Register the model to every target (Algorithm 1): a folder of meshes with landmark files of
 /// the same stem (and optional <stem>.lines.json), or a manifest of `mesh,landmarks[,lines]`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// The prior (or any low-rank model) to fit, statismo .h5.
-    #[arg(long)]
-    prior: PathBuf,
-    /// Landmarks on the model's reference, matched to the targets' by id.
-    #[arg(long)]
-    reference_landmarks: PathBuf,
-    /// Line landmarks on the reference ({"name": [[x, y, z], …]}), matched to targets' by name.
-    #[arg(long)]
-    reference_lines: Option<PathBuf>,
-    /// Folder or manifest of targets.
-    #[arg(long)]
-    targets: PathBuf,
-    #[arg(short, long)]
-    output: PathBuf,
-    /// Skip targets whose results already exist (after a killed or partial run).
-    #[arg(long)]
-    resume: bool,
-    /// Process only targets i, i+n, i+2n, … (e.g. a SLURM array's task id / count).
-    #[arg(long, value_parser = parse_shard)]
-    shard: Option<(usize, usize)>,
-    /// At most this many model points in the data term (a fixed random subset).
-    #[arg(long, default_value_t = 20000)]
-    max_points: usize,
-    /// L-BFGS iterations per level of the schedule.
-    #[arg(long, default_value_t = 20)]
-    iterations: usize,
-    /// Drop points whose closest target point is within this distance (mm) of a hole or border.
-    #[arg(long, default_value_t = 8.0, value_parser = non_negative, allow_negative_numbers = true)]
-    hole_distance: f64,
-    /// Skip the comparison pictures.
-    #[arg(long)]
-    no_pictures: bool,
-}
-
-/// A finite distance ≥ 0 (NaN or a negative distance would silently change what is rejected).
-fn non_negative(s: &str) -> std::result::Result<f64, String> {
-    match s.parse::<f64>() {
-        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
-        _ => Err(format!("'{s}' is not a finite distance >= 0 (mm)")),
-    }
+    #[command(flatten)]
+    batch: Batch,
 }
 
 /// The batch's progress as a terminal progress bar.
@@ -81,25 +41,7 @@ impl batch::Progress for Bar {
 }
 
 pub fn run(a: Args) -> Result<()> {
-    let mut options = Options {
-        max_points: a.max_points,
-        hole_distance: a.hole_distance,
-        ..Default::default()
-    };
-    for l in &mut options.levels {
-        l.iterations = a.iterations;
-    }
-    let b = Batch {
-        prior: a.prior,
-        reference_landmarks: a.reference_landmarks,
-        reference_lines: a.reference_lines,
-        targets: a.targets,
-        output: a.output,
-        resume: a.resume,
-        shard: a.shard,
-        options,
-        pictures: !a.no_pictures,
-    };
+    let b = a.batch;
     let bar = ProgressBar::new(0);
     bar.set_style(
         ProgressStyle::with_template(

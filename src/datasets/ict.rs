@@ -51,12 +51,18 @@ pub struct FaceKit {
     pub landmarks: Vec<(String, u32, u32)>,
 }
 
-#[derive(Clone, Debug)]
+/// How many targets to draw and how (also options of `facemorph ict-targets`).
+#[derive(Clone, Debug, clap::Args)]
 pub struct GenOptions {
+    #[arg(short, default_value_t = 20)]
     pub n: usize,
+    #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// How many targets get a hole (10–15 mm radius) and vertex noise.
+    #[arg(long, default_value_t = 4)]
     pub holes: usize,
-    /// σ of the vertex noise on holed targets, mm.
+    /// σ (mm) of the Gaussian vertex noise on the holed targets.
+    #[arg(long, default_value_t = 0.1)]
     pub noise: f64,
 }
 

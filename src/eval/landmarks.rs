@@ -32,11 +32,19 @@ pub struct LandmarkEval {
     pub skipped: Vec<Skipped>,
 }
 
+/// What Table I is computed from (also the options of `facemorph eval landmarks`).
+#[derive(Clone, Debug, clap::Args)]
 pub struct LandmarkArgs {
+    /// The registration output folder (register -o).
+    #[arg(long)]
     pub registrations: PathBuf,
+    /// The targets registered (folder or manifest, as given to register).
+    #[arg(long)]
     pub targets: PathBuf,
+    #[arg(long)]
     pub reference_landmarks: PathBuf,
-    /// The prior (its representer is the reference), or the reference mesh itself.
+    /// The prior registered with (its representer is the reference), or the reference mesh.
+    #[arg(long)]
     pub prior: PathBuf,
 }
 

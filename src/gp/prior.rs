@@ -20,17 +20,36 @@ pub enum Method {
     Nystrom,
 }
 
-#[derive(Clone, Debug)]
+/// What a prior is built from (also the options of `facemorph prior`).
+#[derive(Clone, Debug, clap::Args)]
 pub struct Options {
+    /// Reference mesh (.ply or .obj), in millimetres.
+    #[arg(long)]
     pub reference: PathBuf,
+    /// Reference landmarks (.json, .ljson, .pts, .tlms, .csv); needed when the config has regions.
+    #[arg(long)]
     pub landmarks: Option<PathBuf>,
+    /// Prior configuration (TOML), e.g. assets/face-prior.toml or assets/gaussian-prior.toml.
+    #[arg(long)]
     pub config: PathBuf,
+    /// Number of basis functions to keep (the paper uses 1000 for a face).
+    #[arg(long, default_value_t = 1000)]
     pub rank: usize,
+    /// Stop earlier, once this fraction of the total variance is captured (e.g. 0.99).
+    #[arg(long, allow_negative_numbers = true)]
     pub variance: Option<f64>,
+    /// Low-rank method.
+    #[arg(long, value_enum, default_value = "pivoted-cholesky")]
     pub method: Method,
+    /// Inducing vertices for --method nystrom (default: 2/3 of the rank).
+    #[arg(long)]
     pub inducing: Option<usize>,
+    /// Where kernel entries are evaluated.
+    #[arg(long, value_enum, default_value = "auto")]
     pub backend: Backend,
-    /// Expression shapes on the reference (from `expression-fields`).
+    /// Folder of expression shapes in the reference topology (from `expression-fields`): adds
+    /// their sample covariance to the prior, the core expression prior.
+    #[arg(long)]
     pub expressions: Option<PathBuf>,
 }
 

@@ -126,16 +126,64 @@ struct TargetReport<'a> {
     registration: Option<&'a super::Report>,
 }
 
+/// A batch of registrations (also the options of `facemorph register`).
+#[derive(Clone, Debug, clap::Args)]
 pub struct Batch {
+    /// The prior (or any low-rank model) to fit, statismo .h5.
+    #[arg(long)]
     pub prior: PathBuf,
+    /// Landmarks on the model's reference, matched to the targets' by id.
+    #[arg(long)]
     pub reference_landmarks: PathBuf,
+    /// Line landmarks on the reference ({"name": [[x, y, z], …]}), matched to targets' by name.
+    #[arg(long)]
     pub reference_lines: Option<PathBuf>,
+    /// Folder or manifest of targets.
+    #[arg(long)]
     pub targets: PathBuf,
+    #[arg(short, long)]
     pub output: PathBuf,
+    /// Skip targets whose results already exist (after a killed or partial run).
+    #[arg(long)]
     pub resume: bool,
+    /// Process only targets i, i+n, i+2n, … (e.g. a SLURM array's task id / count).
+    #[arg(long, value_parser = parse_shard)]
     pub shard: Option<(usize, usize)>,
-    pub options: Options,
-    pub pictures: bool,
+    /// At most this many model points in the data term (a fixed random subset).
+    #[arg(long, default_value_t = 20000)]
+    pub max_points: usize,
+    /// L-BFGS iterations per level of the schedule.
+    #[arg(long, default_value_t = 20)]
+    pub iterations: usize,
+    /// Drop points whose closest target point is within this distance (mm) of a hole or border.
+    #[arg(long, default_value_t = 8.0, value_parser = non_negative, allow_negative_numbers = true)]
+    pub hole_distance: f64,
+    /// Skip the comparison pictures.
+    #[arg(long)]
+    pub no_pictures: bool,
+}
+
+impl Batch {
+    /// Algorithm 1's options with this batch's overrides.
+    pub fn options(&self) -> Options {
+        let mut options = Options {
+            max_points: self.max_points,
+            hole_distance: self.hole_distance,
+            ..Default::default()
+        };
+        for l in &mut options.levels {
+            l.iterations = self.iterations;
+        }
+        options
+    }
+}
+
+/// A finite distance ≥ 0 (NaN or a negative distance would silently change what is rejected).
+fn non_negative(s: &str) -> std::result::Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(format!("'{s}' is not a finite distance >= 0 (mm)")),
+    }
 }
 
 /// One target's outcome, as the summary table shows it.
@@ -170,6 +218,7 @@ pub fn run(a: &Batch, progress: &dyn Progress) -> Result<Vec<Row>> {
         None => None,
     };
     let mut targets = discover(&a.targets)?;
+    let options = a.options();
     if let Some((i, n)) = a.shard {
         targets = targets
             .into_iter()
@@ -195,8 +244,8 @@ pub fn run(a: &Batch, progress: &dyn Progress) -> Result<Vec<Row>> {
             &ref_lms,
             ref_lines.as_ref(),
             t,
-            &a.options,
-            a.pictures,
+            &options,
+            !a.no_pictures,
             progress,
         ) {
             Ok((files, report)) => {
