@@ -56,7 +56,25 @@ pub fn child(mut cmd: std::process::Command) -> crate::Result<Vec<String>> {
     }
 }
 
-/// The fields of a `BENCH` line as numbers (NaN where one does not parse).
-pub fn numbers(f: &[String]) -> Vec<f64> {
-    f.iter().map(|v| v.parse().unwrap_or(f64::NAN)).collect()
+/// One benchmark size measured on the GPU stage and on its CPU twin, each in its own process.
+pub struct Pair<R> {
+    pub size: usize,
+    pub gpu: crate::Result<R>,
+    pub cpu: crate::Result<R>,
+}
+
+impl<R> Pair<R> {
+    /// CPU twin time / GPU time, when both ran.
+    pub fn ratio(&self, seconds: impl Fn(&R) -> f64) -> Option<f64> {
+        match (&self.gpu, &self.cpu) {
+            (Ok(g), Ok(c)) => Some(seconds(c) / seconds(g)),
+            _ => None,
+        }
+    }
+}
+
+fn number<T: std::str::FromStr>(f: &[String], i: usize) -> crate::Result<T> {
+    f.get(i)
+        .and_then(|v| v.parse().ok())
+        .ok_or_else(|| crate::Error::msg(format!("bench child: bad field {i} in {f:?}")))
 }

@@ -4,7 +4,8 @@ use crate::error::Result;
 use crate::gp::prior::{self, Method, Options};
 use crate::gpu::Backend;
 use crate::mesh::{decimate, TriangleMesh};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::process::Command;
 use std::time::Instant;
 
 /// What the prior and registration benchmarks build (also the options of `facemorph bench`).
@@ -70,4 +71,63 @@ pub fn measure(s: &Setup, size: usize, backend: Backend) -> Result<Run> {
         captured: built.report.captured_fraction,
         backend: built.report.backend,
     })
+}
+
+impl Run {
+    /// The `BENCH` line a child process prints for its parent.
+    pub fn line(&self) -> String {
+        format!(
+            "BENCH {} {} {:.3} {:.1} {:.6} {}",
+            self.vertices,
+            self.rank,
+            self.seconds,
+            self.peak_mib,
+            self.captured,
+            self.backend.replace(' ', "_")
+        )
+    }
+
+    fn parse(f: &[String]) -> Result<Run> {
+        Ok(Run {
+            vertices: super::number(f, 0)?,
+            rank: super::number(f, 1)?,
+            seconds: super::number(f, 2)?,
+            peak_mib: super::number(f, 3)?,
+            captured: super::number(f, 4)?,
+            backend: f.get(5).map_or(String::new(), |b| b.replace('_', " ")),
+        })
+    }
+}
+
+/// Every size of `s` on the GPU and on the CPU twin, each measurement in a child process of `exe`
+/// (the `facemorph` binary, which answers `bench prior --one SIZE --backend B` with [`Run::line`]).
+pub fn compare(exe: &Path, s: &Setup) -> Vec<super::Pair<Run>> {
+    let one = |size: usize, backend: &str| {
+        let mut cmd = Command::new(exe);
+        cmd.args([
+            "bench",
+            "prior",
+            "--one",
+            &size.to_string(),
+            "--backend",
+            backend,
+        ])
+        .arg("--rank")
+        .arg(s.rank.to_string())
+        .arg("--reference")
+        .arg(&s.reference)
+        .arg("--config")
+        .arg(&s.config)
+        .arg("--landmarks")
+        .arg(&s.landmarks);
+        super::child(cmd).and_then(|f| Run::parse(&f))
+    };
+    s.sizes
+        .iter()
+        .map(|&size| super::Pair {
+            size,
+            gpu: one(size, "gpu"),
+            cpu: one(size, "cpu"),
+        })
+        .collect()
 }

@@ -8,6 +8,7 @@ use crate::landmarks::Landmark;
 use crate::mesh::{decimate, TriangleMesh};
 use rand::SeedableRng;
 use std::path::{Path, PathBuf};
+use std::process::Command;
 use std::time::Instant;
 
 pub struct Run {
@@ -78,4 +79,55 @@ pub fn measure(prior_path: &Path, landmarks: &Path) -> Result<Run> {
         peak_mib: super::peak_rss_mib(),
         mean_distance: r.report.mean_distance,
     })
+}
+
+impl Run {
+    /// The `BENCH` line a child process prints for its parent.
+    pub fn line(&self) -> String {
+        format!(
+            "BENCH {} {:.3} {} {:.1} {:.4}",
+            self.vertices, self.seconds, self.iterations, self.peak_mib, self.mean_distance
+        )
+    }
+
+    fn parse(f: &[String]) -> Result<Run> {
+        Ok(Run {
+            vertices: super::number(f, 0)?,
+            seconds: super::number(f, 1)?,
+            iterations: super::number(f, 2)?,
+            peak_mib: super::number(f, 3)?,
+            mean_distance: super::number(f, 4)?,
+        })
+    }
+}
+
+/// Every size of `s`: a prior built at that size, then one registration with closest points on
+/// the GPU and one on the CPU twin, each in a child process of `exe` (the `facemorph` binary,
+/// which answers `bench register --one-prior P` with [`Run::line`]).
+pub fn compare(exe: &Path, s: &super::prior::Setup) -> Result<Vec<super::Pair<Run>>> {
+    let mut out = Vec::new();
+    for &size in &s.sizes {
+        let dir = tempfile::Builder::new()
+            .prefix("facemorph-bench-register-")
+            .tempdir()
+            .map_err(|e| Error::msg(format!("temporary folder: {e}")))?;
+        let prior_path = prepare(s, size, dir.path())?;
+        let one = |cpu: bool| {
+            let mut cmd = Command::new(exe);
+            cmd.args(["bench", "register", "--one-prior"])
+                .arg(&prior_path)
+                .arg("--landmarks")
+                .arg(&s.landmarks);
+            if cpu {
+                cmd.env("FACEMORPH_BACKEND", "cpu");
+            }
+            super::child(cmd).and_then(|f| Run::parse(&f))
+        };
+        out.push(super::Pair {
+            size,
+            gpu: one(false),
+            cpu: one(true),
+        });
+    }
+    Ok(out)
 }

@@ -1,6 +1,7 @@
 //! `facemorph bench`: timings of the GPU stages against their CPU twins. Each measurement runs in
 //! a child process of this binary (a hidden `--one…` flag), so peak memory is per run.
 
+use facemorph::bench::Pair;
 use facemorph::bench::{self, prior::Setup};
 use facemorph::error::{Error, Result};
 use facemorph::gpu::Backend;
@@ -38,29 +39,8 @@ pub enum Args {
     },
 }
 
-/// A measurement in a child process, or None after printing why it failed.
-fn child_fields(cmd: std::process::Command, label: &str) -> Option<Vec<String>> {
-    match bench::child(cmd) {
-        Ok(f) => Some(f),
-        Err(e) => {
-            println!("{label}: failed: {e}");
-            None
-        }
-    }
-}
-
 fn own_exe() -> Result<PathBuf> {
     std::env::current_exe().map_err(|e| Error::msg(format!("cannot find own executable: {e}")))
-}
-
-fn ratio(times: &[f64]) {
-    if times.len() == 2 {
-        println!(
-            "{:>9} CPU twin / GPU time ratio: {:.2}",
-            "",
-            times[1] / times[0]
-        );
-    }
 }
 
 pub fn run(a: Args) -> Result<()> {
@@ -70,16 +50,7 @@ pub fn run(a: Args) -> Result<()> {
             one: Some(size),
             backend,
         } => {
-            let r = bench::prior::measure(&setup, size, backend)?;
-            println!(
-                "BENCH {} {} {:.3} {:.1} {:.6} {}",
-                r.vertices,
-                r.rank,
-                r.seconds,
-                r.peak_mib,
-                r.captured,
-                r.backend.replace(' ', "_")
-            );
+            println!("{}", bench::prior::measure(&setup, size, backend)?.line());
             Ok(())
         }
         Args::Prior { setup, .. } => prior(&setup),
@@ -87,11 +58,7 @@ pub fn run(a: Args) -> Result<()> {
             setup,
             one_prior: Some(p),
         } => {
-            let r = bench::register::measure(&p, &setup.landmarks)?;
-            println!(
-                "BENCH {} {:.3} {} {:.1} {:.4}",
-                r.vertices, r.seconds, r.iterations, r.peak_mib, r.mean_distance
-            );
+            println!("{}", bench::register::measure(&p, &setup.landmarks)?.line());
             Ok(())
         }
         Args::Register { setup, .. } => register(&setup),
@@ -105,8 +72,22 @@ pub fn run(a: Args) -> Result<()> {
     }
 }
 
+/// Each row of a pair, or why its child failed, then the time ratio.
+fn rows<R>(pairs: &[Pair<R>], row: impl Fn(&R, &str), seconds: impl Fn(&R) -> f64) {
+    for p in pairs {
+        for (backend, r) in [("gpu", &p.gpu), ("cpu", &p.cpu)] {
+            match r {
+                Ok(r) => row(r, backend),
+                Err(e) => println!("{:>9} {backend}: failed: {e}", p.size),
+            }
+        }
+        if let Some(x) = p.ratio(&seconds) {
+            println!("{:>9} CPU twin / GPU time ratio: {x:.2}", "");
+        }
+    }
+}
+
 fn prior(args: &Setup) -> Result<()> {
-    let exe = own_exe()?;
     println!("machine: {}", bench::machine());
     println!(
         "face prior ({}), rank {}, pivoted Cholesky",
@@ -117,44 +98,20 @@ fn prior(args: &Setup) -> Result<()> {
         "{:>9} {:>8} {:>6} {:>10} {:>10} {:>9}  backend",
         "vertices", "rank", "", "time (s)", "peak MiB", "captured"
     );
-    for &size in &args.sizes {
-        let mut times = Vec::new();
-        for backend in ["gpu", "cpu"] {
-            let mut cmd = std::process::Command::new(&exe);
-            cmd.args([
-                "bench",
-                "prior",
-                "--one",
-                &size.to_string(),
-                "--backend",
-                backend,
-                "--rank",
-                &args.rank.to_string(),
-            ]);
-            cmd.arg("--reference")
-                .arg(&args.reference)
-                .arg("--config")
-                .arg(&args.config)
-                .arg("--landmarks")
-                .arg(&args.landmarks);
-            let Some(f) = child_fields(cmd, &format!("{size:>9} {backend}")) else {
-                continue;
-            };
-            let num = |i: usize| f[i].parse::<f64>().unwrap_or(f64::NAN);
-            times.push(num(2));
-            println!(
-                "{:>9} {:>8} {:>6} {:>10.2} {:>10.0} {:>8.4}%  {}",
-                f[0],
-                f[1],
-                backend,
-                num(2),
-                num(3),
-                100.0 * num(4),
-                f[5].replace('_', " ")
-            );
-        }
-        ratio(&times);
-    }
+    let pairs = bench::prior::compare(&own_exe()?, args);
+    let row = |r: &bench::prior::Run, backend: &str| {
+        println!(
+            "{:>9} {:>8} {:>6} {:>10.2} {:>10.0} {:>8.4}%  {}",
+            r.vertices,
+            r.rank,
+            backend,
+            r.seconds,
+            r.peak_mib,
+            100.0 * r.captured,
+            r.backend
+        )
+    };
+    rows(&pairs, row, |r| r.seconds);
     Ok(())
 }
 
@@ -162,7 +119,6 @@ fn prior(args: &Setup) -> Result<()> {
 /// the GPU stage and on the CPU twin. The target is a random face of the prior itself, moved by a
 /// similarity.
 fn register(args: &Setup) -> Result<()> {
-    let exe = own_exe()?;
     println!("machine: {}", bench::machine());
     println!(
         "registration, face prior rank {}, default schedule (6 levels × 20 iterations)",
@@ -172,39 +128,19 @@ fn register(args: &Setup) -> Result<()> {
         "{:>9} {:>6} {:>10} {:>8} {:>12} {:>10} {:>10}",
         "vertices", "", "schedule s", "iters", "s/iteration", "peak MiB", "mean mm"
     );
-    for &size in &args.sizes {
-        let dir = tempfile::Builder::new()
-            .prefix("facemorph-bench-register-")
-            .tempdir()
-            .map_err(|e| Error::msg(format!("temporary folder: {e}")))?;
-        let prior_path = bench::register::prepare(args, size, dir.path())?;
-        let mut times = Vec::new();
-        for backend in ["gpu", "cpu"] {
-            let mut cmd = std::process::Command::new(&exe);
-            cmd.args(["bench", "register", "--one-prior"])
-                .arg(&prior_path)
-                .arg("--landmarks")
-                .arg(&args.landmarks);
-            if backend == "cpu" {
-                cmd.env("FACEMORPH_BACKEND", "cpu");
-            }
-            let Some(f) = child_fields(cmd, &format!("{size:>9} {backend}")) else {
-                continue;
-            };
-            let f = bench::numbers(&f);
-            times.push(f[1]);
-            println!(
-                "{:>9} {:>6} {:>10.2} {:>8} {:>12.3} {:>10.0} {:>10.3}",
-                f[0],
-                backend,
-                f[1],
-                f[2],
-                f[1] / f[2],
-                f[3],
-                f[4]
-            );
-        }
-        ratio(&times);
-    }
+    let pairs = bench::register::compare(&own_exe()?, args)?;
+    let row = |r: &bench::register::Run, backend: &str| {
+        println!(
+            "{:>9} {:>6} {:>10.2} {:>8} {:>12.3} {:>10.0} {:>10.3}",
+            r.vertices,
+            backend,
+            r.seconds,
+            r.iterations,
+            r.seconds / r.iterations as f64,
+            r.peak_mib,
+            r.mean_distance
+        )
+    };
+    rows(&pairs, row, |r| r.seconds);
     Ok(())
 }

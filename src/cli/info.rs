@@ -18,19 +18,10 @@ pub fn run(a: Args) -> Result<()> {
         .unwrap_or_default();
     match ext.as_str() {
         "ply" | "obj" => {
-            let m = TriangleMesh::read(path)?;
-            let (lo, hi) = m.bounding_box();
-            let boundary = m.boundary_vertices().iter().filter(|b| **b).count();
             println!(
-                "{}: mesh, {} vertices, {} triangles, {} boundary vertices, area {:.1}, colours: {}, box {:?} .. {:?}",
+                "{}: mesh, {}",
                 path.display(),
-                m.positions.len(),
-                m.triangles.len(),
-                boundary,
-                m.area(),
-                if m.colors.is_some() { "yes" } else { "no" },
-                lo,
-                hi
+                TriangleMesh::read(path)?.summary()
             );
         }
         "json" | "ljson" | "pts" | "tlms" | "csv" => {

@@ -8,6 +8,7 @@ pub mod nystrom;
 pub mod pivoted_cholesky;
 pub mod posterior;
 pub mod prior;
+pub mod sample;
 pub mod sum;
 
 use crate::error::{Error, Result};

@@ -273,3 +273,21 @@ pub fn grid_triangles(n: usize) -> Vec<[u32; 3]> {
     }
     triangles
 }
+
+impl TriangleMesh {
+    /// One line for `facemorph info`: sizes, boundary vertices, area, colours, bounding box.
+    pub fn summary(&self) -> String {
+        let (lo, hi) = self.bounding_box();
+        let boundary = self.boundary_vertices().iter().filter(|b| **b).count();
+        format!(
+            "{} vertices, {} triangles, {} boundary vertices, area {:.1}, colours: {}, box {:?} .. {:?}",
+            self.positions.len(),
+            self.triangles.len(),
+            boundary,
+            self.area(),
+            if self.colors.is_some() { "yes" } else { "no" },
+            lo,
+            hi
+        )
+    }
+}

@@ -1,0 +1,54 @@
+//! Random faces from a GP written for people: PLY meshes and a PNG contact sheet, mean first.
+
+use super::LowRankGp;
+use crate::error::{Error, Result};
+use crate::output::write_atomic;
+use crate::render::preview::{contact_sheet, View};
+use rand::SeedableRng;
+use std::path::{Path, PathBuf};
+
+/// Above this many samples a caller must confirm (`force`): each is a whole mesh on disk.
+pub const CONFIRM_ABOVE: usize = 1000;
+
+/// Writes `DIR/sample-NNN.ply` for `n` draws (seeded) and `DIR/contact-sheet.png`; returns the
+/// sheet's path.
+pub fn write_samples(
+    gp: &LowRankGp,
+    n: usize,
+    seed: u64,
+    dir: &Path,
+    force: bool,
+) -> Result<PathBuf> {
+    let mean = gp.warp(&gp.mean);
+    if n > CONFIRM_ABOVE && !force {
+        let bytes = mean.to_ply_bytes().len() as f64 * n as f64;
+        crate::bail!(
+            "-n {n} writes about {:.1} GB of meshes; pass --force to go ahead",
+            bytes / 1e9
+        );
+    }
+    std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, e))?;
+    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+    let mut meshes = vec![mean];
+    let mut labels = vec!["mean".to_string()];
+    for i in 0..n {
+        let mesh = gp.warp(&gp.sample(&mut rng));
+        let path = dir.join(format!("sample-{i:03}.ply"));
+        write_atomic(&path, |tmp| mesh.write(tmp))?;
+        meshes.push(mesh);
+        labels.push(format!("sample {i}"));
+    }
+    let refs: Vec<_> = meshes
+        .iter()
+        .map(|m| (&m.positions[..], &m.triangles[..]))
+        .collect();
+    let cols = (refs.len() as f64).sqrt().ceil() as u32;
+    let sheet = contact_sheet(&refs, &labels, cols, 320, &View::default());
+    let png = dir.join("contact-sheet.png");
+    write_atomic(&png, |tmp| {
+        sheet
+            .save_with_format(tmp, image::ImageFormat::Png)
+            .map_err(|e| Error::file(&png, e))
+    })?;
+    Ok(png)
+}
