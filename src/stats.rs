@@ -4,11 +4,16 @@ use serde::Serialize;
 
 /// The nearest-rank `p`-quantile (0 ≤ p ≤ 1) of `v`; NaN for no samples.
 pub fn percentile(mut v: Vec<f64>, p: f64) -> f64 {
-    if v.is_empty() {
+    v.sort_by(f64::total_cmp);
+    nearest_rank(&v, p)
+}
+
+/// The nearest-rank `p`-quantile of an ascending sample; NaN for none.
+fn nearest_rank(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
         return f64::NAN;
     }
-    v.sort_by(f64::total_cmp);
-    v[((v.len() - 1) as f64 * p).round() as usize]
+    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
 }
 
 /// Count, mean, median, 95th percentile and maximum of a sample (nearest rank).
@@ -26,13 +31,6 @@ impl ErrorStats {
         let mut s = v.to_vec();
         s.sort_by(f64::total_cmp);
         let n = s.len();
-        let q = |p: f64| {
-            if n == 0 {
-                f64::NAN
-            } else {
-                s[((n - 1) as f64 * p).round() as usize]
-            }
-        };
         ErrorStats {
             n,
             mean: if n == 0 {
@@ -40,8 +38,8 @@ impl ErrorStats {
             } else {
                 s.iter().sum::<f64>() / n as f64
             },
-            median: q(0.5),
-            p95: q(0.95),
+            median: nearest_rank(&s, 0.5),
+            p95: nearest_rank(&s, 0.95),
             max: s.last().copied().unwrap_or(f64::NAN),
         }
     }

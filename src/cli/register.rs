@@ -61,8 +61,7 @@ pub fn run(a: Args) -> Result<()> {
             r.name, r.status, r.mean, r.p95, r.secs
         );
     }
-    // Kept results of a resumed run count as what they were.
-    let failed = rows.iter().filter(|r| !r.status.starts_with("ok")).count();
+    let failed = rows.iter().filter(|r| !r.ok).count();
     println!(
         "{} registered, {failed} failed; results in {}",
         rows.len() - failed,

@@ -58,12 +58,15 @@ pub struct Built {
     pub gp: LowRankGp,
     pub report: BuildReport,
     pub kernel: String,
+    /// The config file's text, recorded in the model file.
+    pub config: String,
 }
 
 /// Build the prior (no file written). `progress` sees pivoted Cholesky's steps.
 pub fn build(o: &Options, progress: impl FnMut(&Progress)) -> Result<Built> {
     let mesh = TriangleMesh::read(&o.reference)?;
-    let cfg = PriorConfig::read(&o.config)?;
+    let config_text = std::fs::read_to_string(&o.config).map_err(|e| Error::file(&o.config, e))?;
+    let cfg = PriorConfig::parse(&config_text).map_err(|e| e.in_file(&o.config))?;
     let lms = match &o.landmarks {
         Some(p) => {
             let l = landmarks::read(p)?;
@@ -115,6 +118,7 @@ pub fn build(o: &Options, progress: impl FnMut(&Progress)) -> Result<Built> {
             gp,
             report,
             kernel: kernel.describe(),
+            config: config_text,
         });
     };
     // The expression part is low rank by construction: it joins the face prior's low-rank
@@ -135,6 +139,7 @@ pub fn build(o: &Options, progress: impl FnMut(&Progress)) -> Result<Built> {
         gp: joint,
         report,
         kernel,
+        config: config_text,
     })
 }
 
@@ -206,7 +211,6 @@ pub fn read_expression_fields(dir: &Path, reference: &TriangleMesh) -> Result<Ve
 impl Built {
     /// The provenance a model file records: builder, kernel, config text, reference, variance.
     pub fn model_info(&self, o: &Options) -> ModelInfo {
-        let config_text = std::fs::read_to_string(&o.config).unwrap_or_default();
         ModelInfo {
             build_time: crate::output::now(),
             builder_name: format!(
@@ -216,7 +220,7 @@ impl Built {
             ),
             parameters: vec![
                 ("kernel".into(), self.kernel.clone()),
-                ("config".into(), config_text),
+                ("config".into(), self.config.clone()),
                 ("reference".into(), o.reference.display().to_string()),
                 (
                     "captured_variance".into(),

@@ -189,6 +189,8 @@ fn non_negative(s: &str) -> std::result::Result<f64, String> {
 /// One target's outcome, as the summary table shows it.
 pub struct Row {
     pub name: String,
+    /// Whether the target has a registration (made now or kept from an earlier run).
+    pub ok: bool,
     pub status: String,
     pub mean: f64,
     pub p95: f64,
@@ -259,6 +261,7 @@ pub fn run(a: &Batch, progress: &dyn Progress) -> Result<Vec<Row>> {
                 publish(&a.output, &t.name, files, &r)?;
                 Row {
                     name: t.name.clone(),
+                    ok: true,
                     status: "ok".into(),
                     mean: report.mean_distance,
                     p95: report.p95_distance,
@@ -277,6 +280,7 @@ pub fn run(a: &Batch, progress: &dyn Progress) -> Result<Vec<Row>> {
                 publish(&a.output, &t.name, Vec::new(), &r)?;
                 Row {
                     name: t.name.clone(),
+                    ok: false,
                     status: "failed".into(),
                     mean: f64::NAN,
                     p95: f64::NAN,
@@ -297,9 +301,11 @@ fn summarise_existing(name: &str, dir: &Path) -> Row {
         .and_then(|t| serde_json::from_str(&t).ok())
         .unwrap_or_default();
     let g = |k: &str| v["registration"][k].as_f64().unwrap_or(f64::NAN);
+    let status = v["status"].as_str().unwrap_or("?");
     Row {
         name: name.to_string(),
-        status: format!("{} (kept)", v["status"].as_str().unwrap_or("?")),
+        ok: status == "ok",
+        status: format!("{status} (kept)"),
         mean: g("mean_distance"),
         p95: g("p95_distance"),
         secs: g("seconds"),
