@@ -1425,3 +1425,130 @@ fn gpu_without_a_driver_is_one_line_and_no_run_leaves_a_runtime_folder() {
         text(&o.stderr)
     );
 }
+
+/// The later commands over the same corpus: `build-model` (a broken registration or reference),
+/// `fit` (a broken model, landmark file or photo) and `expression-fields` (a broken rig mesh).
+#[test]
+fn model_building_and_fitting_refuse_the_corpus() {
+    let f = Fixture::new();
+    let d = f.d();
+    let (meshes, lms, models) = (bad_meshes(d), bad_landmarks(d), bad_models(d));
+    let ok_reg = f.register("targets", "reg", &[]);
+    assert!(ok_reg.status.success(), "{}", text(&ok_reg.stderr));
+    let (refp, prior, ref_json) = (f.p("ref.ply"), f.p("prior.h5"), f.p("ref.json"));
+    let good_reg = d.join("reg/t0/registered.ply");
+    let model_out = d.join("model.h5");
+    let fit_out = d.join("fit");
+
+    // A photo and 2-D landmarks (the fixture's landmark ids) that a fit would accept.
+    let photo = d.join("photo.png");
+    image::RgbImage::from_pixel(96, 96, image::Rgb([120, 100, 90]))
+        .save(&photo)
+        .unwrap();
+    let photo_lms = put(
+        d,
+        "photo.tlms",
+        IDS.iter()
+            .enumerate()
+            .map(|(i, v)| format!("v{v} 1 {} {}\n", 30 + 6 * i, 40 + 3 * i))
+            .collect::<String>(),
+    );
+    let (photo, photo_lms) = (s(&photo), s(&photo_lms));
+    let fit = |model: &str, image: &str, landmarks: &str, needles: &[&str]| {
+        refused(
+            &[
+                "fit",
+                "--model",
+                model,
+                "--image",
+                image,
+                "--landmarks",
+                landmarks,
+                "-o",
+                &s(&fit_out),
+            ],
+            needles,
+            &[&fit_out],
+        );
+    };
+
+    for (m, why) in &meshes {
+        let m = s(m);
+        if m.ends_with(".ply") && !m.ends_with("missing.ply") {
+            // One good registration and one broken one.
+            let regs = d.join(format!(
+                "regs-{}",
+                Path::new(&m).file_stem().unwrap().display()
+            ));
+            std::fs::create_dir_all(regs.join("a")).unwrap();
+            std::fs::create_dir_all(regs.join("b")).unwrap();
+            std::fs::copy(&good_reg, regs.join("a/registered.ply")).unwrap();
+            std::fs::copy(&m, regs.join("b/registered.ply")).unwrap();
+            let broken = s(&regs.join("b/registered.ply"));
+            refused(
+                &[
+                    "build-model",
+                    "--registrations",
+                    &s(&regs),
+                    "-o",
+                    &s(&model_out),
+                ],
+                &[&broken, why],
+                &[&model_out],
+            );
+        }
+        refused(
+            &[
+                "build-model",
+                "--registrations",
+                &f.p("reg"),
+                "--reference",
+                &m,
+                "-o",
+                &s(&model_out),
+            ],
+            &[&m, why],
+            &[&model_out],
+        );
+        refused(
+            &[
+                "expression-fields",
+                "--prior",
+                &prior,
+                "--reference-landmarks",
+                &ref_json,
+                "--neutral",
+                &m,
+                "--landmarks",
+                &ref_json,
+                "--expressions",
+                &f.p("targets"),
+                "-o",
+                &s(&model_out),
+            ],
+            &[&m, why],
+            &[&model_out],
+        );
+    }
+    for (m, why) in &models {
+        let m = s(m);
+        fit(&m, &photo, &photo_lms, &[&m, why]);
+    }
+    for (l, why) in &lms {
+        let l = s(l);
+        // Two coordinates are what a photo's landmarks have.
+        if !l.ends_with("flat.json") {
+            fit(&prior, &photo, &l, &[&l, why]);
+        }
+    }
+    for (p, why) in [
+        (put(d, "empty.png", b""), ""),
+        (put(d, "text.png", b"v 1 2 3\n"), "image"),
+        (d.join("missing.png"), "No such file"),
+    ] {
+        let p = s(&p);
+        fit(&prior, &p, &photo_lms, &[&p, why]);
+    }
+    let _ = refp;
+    assert_no_partials(d);
+}

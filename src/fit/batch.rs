@@ -237,7 +237,8 @@ pub trait Progress {
 }
 
 /// Fits every photo of the batch (one failure does not stop the others); an error when the
-/// photos cannot be found or the model not read, or naming how many photos failed.
+/// photos cannot be found or the model not read, naming how many photos failed, or a lone
+/// photo's own error.
 pub fn run(b: &Batch, progress: &dyn Progress) -> Result<usize> {
     let jobs = jobs(b)?;
     let model = load_model(&b.model, b.fitting_vertices)?;
@@ -266,6 +267,10 @@ pub fn run(b: &Batch, progress: &dyn Progress) -> Result<usize> {
                 }
             }
         };
+        // One photo: its error is the command's, one line naming the file.
+        if let (1, Outcome::Failed(e)) = (jobs.len(), &outcome) {
+            return Err(e.clone());
+        }
         progress.finished(job, &outcome);
     }
     if failed > 0 {
