@@ -14,6 +14,8 @@
 //!   could not finish are redone by the twin, so both paths return the same `Closest` up to ties.
 //! - `boundary` (with `kdtree`): border flags per triangle and border distances per vertex,
 //!   precomputed so that either path turns (triangle, barycentrics) into the same `Closest`.
+//! - `ray`: the nearest crossing of a line with the surface within a distance (the same nodes,
+//!   walked nearest box first): colours of a scan along registered normals.
 //! - `bench`: host against GPU timings.
 //!
 //! `ClosestPoints` is what the rest of the crate asks: "closest points of these queries", on the
@@ -27,9 +29,11 @@ mod boundary;
 mod bvh;
 pub mod gpu;
 mod kdtree;
+mod ray;
 mod traverse;
 
 pub use bvh::{FlatBvh, FlatNode};
+pub use ray::LineHit;
 
 use crate::error::{Error, Result};
 use crate::mesh::{point_triangle_closest, TriangleMesh};
