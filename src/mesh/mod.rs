@@ -10,6 +10,7 @@ pub mod obj;
 mod ply;
 pub mod polygon;
 mod sampling;
+pub mod texture;
 
 pub use closest::{point_triangle_closest, SurfacePoint};
 

@@ -3,8 +3,9 @@
 //!
 //! Not tobj: tobj renumbers vertices in order of first use by a face and drops unused ones,
 //! which breaks landmark files and models that name vertices by their index in the file, and
-//! it parses coordinates as f32. Texture coordinates, normals, groups and materials are
-//! skipped; all objects and groups share one vertex list, so they are simply concatenated.
+//! it parses coordinates as f32. Normals and groups are skipped; all objects and groups share one
+//! vertex list, so they are simply concatenated. Texture coordinates and materials are kept only
+//! for `super::texture` ([`parse_textured`]), so that every other mesh stays as it was.
 
 use super::TriangleMesh;
 use crate::error::{Error, Result};
@@ -12,8 +13,41 @@ use std::fmt::Write as _;
 use std::io::BufRead;
 use std::path::Path;
 
+/// What `super::texture` needs beyond the triangle mesh, per triangle of the mesh `parse` returns.
+#[derive(Clone, Debug, Default)]
+pub(super) struct Texturing {
+    /// The `vt` lines' (u, v).
+    pub uvs: Vec<[f64; 2]>,
+    /// Per triangle: its corners' indices into `uvs`, when every corner of its face named one.
+    pub uv_triangles: Vec<Option<[u32; 3]>>,
+    /// Per triangle: the `usemtl` in effect, as an index into `materials`.
+    pub triangle_material: Vec<Option<u32>>,
+    pub materials: Vec<String>,
+    /// The `mtllib` lines' arguments, as written.
+    pub mtllibs: Vec<String>,
+}
+
 pub(super) fn parse(bytes: &[u8]) -> std::result::Result<TriangleMesh, String> {
+    parse_obj(bytes, false).map(|(m, _)| m)
+}
+
+/// The mesh as `parse` reads it, and its texture coordinates and materials.
+pub(super) fn parse_textured(
+    bytes: &[u8],
+) -> std::result::Result<(TriangleMesh, Texturing), String> {
+    parse_obj(bytes, true)
+}
+
+fn parse_obj(
+    bytes: &[u8],
+    textured: bool,
+) -> std::result::Result<(TriangleMesh, Texturing), String> {
     let text = String::from_utf8_lossy(bytes);
+    let mut tex = Texturing::default();
+    let mut face_uv: Vec<Option<u32>> = Vec::new();
+    let mut material: Option<u32> = None;
+    // Polygons' texture corners, beside `polygons`.
+    let mut polygon_uvs: Vec<Option<Vec<u32>>> = Vec::new();
     let mut positions: Vec<[f64; 3]> = Vec::new();
     let mut colors: Vec<Option<[f32; 4]>> = Vec::new();
     let mut triangles: Vec<[u32; 3]> = Vec::new();
@@ -53,8 +87,12 @@ pub(super) fn parse(bytes: &[u8]) -> std::result::Result<TriangleMesh, String> {
             }
             Some("f") => {
                 face.clear();
+                face_uv.clear();
                 for word in words {
                     face.push(vertex_ref(word, positions.len()).map_err(|e| at(&e))?);
+                    if textured {
+                        face_uv.push(uv_ref(word, tex.uvs.len()).map_err(|e| at(&e))?);
+                    }
                 }
                 if face.len() < 3 {
                     return Err(at(&format!(
@@ -62,15 +100,57 @@ pub(super) fn parse(bytes: &[u8]) -> std::result::Result<TriangleMesh, String> {
                         face.len()
                     )));
                 }
+                let uv: Option<Vec<u32>> = face_uv.iter().copied().collect();
                 if face.len() > 3 {
                     polygons.push((triangles.len(), face.clone()));
+                    if textured {
+                        polygon_uvs.push(uv.clone());
+                    }
                 }
                 for k in 1..face.len() - 1 {
                     triangles.push([face[0], face[k], face[k + 1]]);
+                    if textured {
+                        tex.uv_triangles
+                            .push(uv.as_ref().map(|t| [t[0], t[k], t[k + 1]]));
+                        tex.triangle_material.push(material);
+                    }
                 }
             }
-            // Everything else (vt, vn, o, g, s, usemtl, mtllib, l, p, free-form geometry) does not
-            // change the triangle mesh.
+            Some("vt") if textured => {
+                let vals: Vec<&str> = words.collect();
+                if vals.is_empty() || vals.len() > 3 {
+                    return Err(at(&format!(
+                        "texture coordinate has {} values; expected u [v [w]]",
+                        vals.len()
+                    )));
+                }
+                let mut uv = [0.0; 2];
+                for (k, v) in vals.iter().take(2).enumerate() {
+                    uv[k] = v
+                        .parse::<f64>()
+                        .ok()
+                        .filter(|x| x.is_finite())
+                        .ok_or_else(|| at(&format!("malformed texture coordinate '{v}'")))?;
+                }
+                tex.uvs.push(uv);
+            }
+            Some("usemtl") if textured => {
+                let name = line.trim_start()["usemtl".len()..].trim().to_string();
+                let k = match tex.materials.iter().position(|m| *m == name) {
+                    Some(k) => k,
+                    None => {
+                        tex.materials.push(name);
+                        tex.materials.len() - 1
+                    }
+                };
+                material = Some(k as u32);
+            }
+            Some("mtllib") if textured => {
+                tex.mtllibs
+                    .push(line.trim_start()["mtllib".len()..].trim().to_string());
+            }
+            // Everything else (vn, o, g, s, l, p, free-form geometry; vt, usemtl and mtllib
+            // unless textured) does not change the triangle mesh.
             _ => {}
         }
     }
@@ -81,6 +161,31 @@ pub(super) fn parse(bytes: &[u8]) -> std::result::Result<TriangleMesh, String> {
         return Err("no vertices ('v' lines)".into());
     }
     super::polygon::retriangulate(&positions, &mut triangles, &polygons)?;
+    if let Some(t) = tex
+        .uv_triangles
+        .iter()
+        .flatten()
+        .find(|t| t.iter().any(|&k| k as usize >= tex.uvs.len()))
+    {
+        return Err(format!(
+            "a face names texture coordinate {} (1-based), but there are only {}",
+            t.iter().max().map_or(0, |k| k + 1),
+            tex.uvs.len()
+        ));
+    }
+    // The same ear clipping on the polygon's corners gives each triangle's texture corners: it
+    // sees the same positions in the same order, so it cuts the same ears.
+    for ((start, poly), uv) in polygons.iter().zip(&polygon_uvs) {
+        let Some(uv) = uv else { continue };
+        let corners: Vec<[f64; 3]> = poly.iter().map(|&v| positions[v as usize]).collect();
+        let order: Vec<u32> = (0..poly.len() as u32).collect();
+        let mut tris = Vec::new();
+        super::polygon::triangulate(&corners, &order, &mut tris);
+        for (k, t) in tris.iter().enumerate() {
+            debug_assert_eq!(triangles[start + k], t.map(|c| poly[c as usize]));
+            tex.uv_triangles[start + k] = Some(t.map(|c| uv[c as usize]));
+        }
+    }
     let colors = match colors.iter().position(Option::is_none) {
         None => Some(colors.into_iter().flatten().collect()),
         Some(_) if colors.iter().all(Option::is_none) => None,
@@ -90,11 +195,38 @@ pub(super) fn parse(bytes: &[u8]) -> std::result::Result<TriangleMesh, String> {
             ))
         }
     };
-    Ok(TriangleMesh {
-        positions,
-        triangles,
-        colors,
-    })
+    Ok((
+        TriangleMesh {
+            positions,
+            triangles,
+            colors,
+        },
+        tex,
+    ))
+}
+
+/// The texture coordinate of a face vertex `v/vt[/vn]` (None for `v` or `v//vn`), 1-based or
+/// negative = relative to the `vt` lines so far.
+fn uv_ref(word: &str, defined: usize) -> std::result::Result<Option<u32>, String> {
+    let Some(vt) = word.split('/').nth(1).filter(|s| !s.is_empty()) else {
+        return Ok(None);
+    };
+    let i: i64 = vt
+        .parse()
+        .map_err(|_| format!("malformed texture index in face vertex '{word}'"))?;
+    let index = match i {
+        0 => return Err(format!("face vertex '{word}': OBJ indices start at 1")),
+        i if i > 0 => i - 1,
+        i => defined as i64 + i,
+    };
+    if index < 0 {
+        return Err(format!(
+            "face vertex '{word}' points before the first texture coordinate ({defined} defined so far)"
+        ));
+    }
+    u32::try_from(index)
+        .map(Some)
+        .map_err(|_| format!("face vertex '{word}': texture index out of range"))
 }
 
 /// The values of a `v` line: x y z, x y z w, x y z r g b or x y z r g b a.
