@@ -28,6 +28,11 @@ impl build::Progress for Bar {
     fn step(&self, what: &str) {
         self.0.set_message(what.to_string());
     }
+    fn scans(&self, total: usize) {
+        self.0.set_position(0);
+        self.0.set_length(total as u64);
+        self.0.set_message("reading the scans' colours");
+    }
 }
 
 pub fn run(a: Args) -> Result<()> {
@@ -68,11 +73,29 @@ pub fn run(a: Args) -> Result<()> {
             100.0 * e.captured
         );
     }
+    if let Some(c) = &report.color {
+        for s in &report.color_scans {
+            if let Some(note) = s.note(a.build.color_distance) {
+                eprintln!("warning: {note}");
+            }
+        }
+        println!(
+            "  colour from scans: {} of {} neutral faces' scans, {:.1}% of their vertices' colours              missing, {} vertices seen by no scan",
+            c.samples,
+            report.color_scans.len(),
+            100.0 * c.missing,
+            c.unobserved
+        );
+    }
     match &model.color {
         Some(c) => println!(
-            "  colour: rank {} ({})",
+            "  colour: rank {} ({}{})",
             c.rank(),
-            model.color_source().map_or("?".into(), |s| s.to_string())
+            model.color_source().map_or("?".into(), |s| s.to_string()),
+            report
+                .color_fallback
+                .as_ref()
+                .map_or(String::new(), |why| format!(": {why}"))
         ),
         None => println!("  colour: none"),
     }

@@ -5,11 +5,18 @@
 //! part is added to a shape (BFM-2017 calls the combination "multilinear"; it is this sum). The
 //! representer is the mean shape in the reference's topology, and landmarks on the reference are
 //! carried to it through their triangle and barycentric weights.
+//!
+//! Colour (`--color`): the missing-data model of eqs. 22–24 (`color::builder`) from the colours
+//! of the neutral faces' scans, read along the registered normals (`color::scans`); or the colour
+//! prior. Only neutral faces give colour samples: an expression scan is the same person's skin
+//! again, and counting it would weight people by how many expressions they recorded. `auto` (the
+//! default) takes the scans when at least two have colours (the fewest a covariance needs) and
+//! the prior otherwise, saying why.
 
 use super::align::{self, align, points, Alignment};
 use super::pca::{self, pca, Noise};
 use super::training::{self, Registration};
-use super::Momo;
+use super::{color, Momo};
 use crate::error::{Error, Result};
 use crate::landmarks::Landmark;
 use crate::mesh::TriangleMesh;
@@ -47,15 +54,23 @@ pub struct Options {
     /// A fixed noise variance (mm²) instead of probabilistic PCA's estimate.
     #[arg(long)]
     pub noise_variance: Option<f64>,
-    /// The colour part: a colour prior (mean skin tone and a smooth GP, `model::color::prior`),
-    /// as colour from textured scans is not read yet; or none.
-    #[arg(long, value_enum, default_value = "prior")]
+    /// The colour part. scans: the colours of the neutral faces' scans (each registration's
+    /// report.json names its scan; per-vertex colours or an OBJ texture via its .mtl's map_Kd),
+    /// with missing data where a scan has no surface near a vertex; prior: a mean skin tone and a
+    /// smooth GP; auto: scans when at least two have colours, else the prior; none.
+    #[arg(long, value_enum, default_value = "auto")]
     pub color: ColorPart,
+    /// How far from a registered vertex, along its normal either way, the scan's surface may be
+    /// for the vertex to take its colour (mm); farther, the vertex is missing in that scan.
+    #[arg(long, default_value_t = color::scans::DEFAULT_DISTANCE)]
+    pub color_distance: f64,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum ColorPart {
+    Auto,
+    Scans,
     Prior,
     None,
 }
@@ -71,7 +86,8 @@ impl Options {
             variance: 1.0,
             expression_rank: 0,
             noise_variance: None,
-            color: ColorPart::Prior,
+            color: ColorPart::Auto,
+            color_distance: color::scans::DEFAULT_DISTANCE,
         }
     }
 }
@@ -86,6 +102,12 @@ pub struct Report {
     pub alignment: align::Report,
     pub shape: pca::Report,
     pub expression: Option<pca::Report>,
+    /// What each neutral face's scan gave (empty when no scan was read: `--color prior|none`).
+    pub color_scans: Vec<color::ScanColors>,
+    /// The colour model from the scans, when it was built.
+    pub color: Option<color::Report>,
+    /// Why `auto` fell back to the prior.
+    pub color_fallback: Option<String>,
     pub seconds: f64,
 }
 
@@ -94,6 +116,8 @@ pub trait Progress: Sync {
     fn loading(&self, _total: usize) {}
     fn loaded_one(&self) {}
     fn step(&self, _what: &str) {}
+    /// Reading the colours of `total` scans (then `loaded_one` for each).
+    fn scans(&self, _total: usize) {}
 }
 
 pub struct Quiet;
@@ -166,6 +190,46 @@ pub fn build(o: &Options, progress: &dyn Progress) -> Result<(Momo, Report)> {
     } = training_data(o, progress)?;
     let tick = || progress.loaded_one();
 
+    // Read before the PCAs, so that a broken scan or texture stops the build early.
+    let n_points = topology.positions.len();
+    let (observations, color_scans) = match o.color {
+        ColorPart::Auto | ColorPart::Scans => {
+            let neutral_regs: Vec<Registration> =
+                pairs.neutral.iter().map(|&i| regs[i].clone()).collect();
+            progress.scans(neutral_regs.len());
+            let (obs, scans) =
+                color::scans::observations(&neutral_regs, n_points, o.color_distance, &tick)?;
+            (Some(obs), scans)
+        }
+        ColorPart::Prior | ColorPart::None => (None, Vec::new()),
+    };
+    let colored = color_scans.iter().filter(|s| s.used()).count();
+    let use_scans = match o.color {
+        ColorPart::Scans if colored < 2 => {
+            return Err(Error::file(
+                &o.registrations,
+                match color_scans.iter().find(|s| s.used()) {
+                    None => format!(
+                        "--color scans: none of the {} neutral faces' scans has colours (vertex                          colours, or an OBJ texture) within {} mm of its registration",
+                        color_scans.len(),
+                        o.color_distance
+                    ),
+                    Some(s) => format!(
+                        "--color scans: only the scan of {} has colours; a colour model needs at                          least 2",
+                        s.name
+                    ),
+                },
+            ));
+        }
+        ColorPart::Scans => true,
+        ColorPart::Auto => colored >= 2,
+        ColorPart::Prior | ColorPart::None => false,
+    };
+    let color_fallback = (o.color == ColorPart::Auto && !use_scans).then(|| match colored {
+        0 => "no scan has colours".to_string(),
+        _ => "only 1 scan has colours; a colour model needs at least 2".to_string(),
+    });
+
     let expression = if pairs.expressions.is_empty() {
         None
     } else {
@@ -226,7 +290,7 @@ pub fn build(o: &Options, progress: &dyn Progress) -> Result<(Momo, Report)> {
     reference.positions = points(&shape.mean);
     reference.colors = None;
     let landmarks = carry_landmarks(&ref_lms, &topology, &reference);
-    let report = Report {
+    let mut report = Report {
         registrations: regs.len(),
         skipped,
         neutral: pairs.neutral.len(),
@@ -234,7 +298,10 @@ pub fn build(o: &Options, progress: &dyn Progress) -> Result<(Momo, Report)> {
         alignment,
         shape: shape_report,
         expression: expression_report,
-        seconds: start.elapsed().as_secs_f64(),
+        color_scans,
+        color: None,
+        color_fallback,
+        seconds: 0.0,
     };
     let info = ModelInfo {
         build_time: crate::output::now(),
@@ -257,10 +324,23 @@ pub fn build(o: &Options, progress: &dyn Progress) -> Result<(Momo, Report)> {
         landmarks,
         info,
     };
-    if o.color == ColorPart::Prior {
-        progress.step("colour prior");
-        super::color::attach_prior(&mut momo, &Default::default())?;
+    match observations {
+        Some(obs) if use_scans => {
+            progress.step("colour model");
+            let r = color::attach_scans(&mut momo, &obs, &Default::default())
+                .map_err(|e| e.in_file(&o.registrations))?;
+            momo.info
+                .parameters
+                .push(("colorDistance".into(), o.color_distance.to_string()));
+            report.color = Some(r);
+        }
+        _ if o.color == ColorPart::None => {}
+        _ => {
+            progress.step("colour prior");
+            color::attach_prior(&mut momo, &Default::default())?;
+        }
     }
+    report.seconds = start.elapsed().as_secs_f64();
     Ok((momo, report))
 }
 

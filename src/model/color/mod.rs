@@ -1,5 +1,6 @@
 //! The colour part of a morphable model: from scans' colours with missing data (paper eqs. 22–24,
-//! [`builder`]), or, without textured scans, a prior of a skin tone and a smooth GP ([`prior`]).
+//! [`builder`]), read off the scans along the registrations' normals ([`scans`]), or, without
+//! textured scans, a prior of a skin tone and a smooth GP ([`prior`]).
 //! Colours are per reference vertex, RGB in [0, 1], interleaved like shape coordinates.
 //!
 //! Memory stays O(n·N + r·N) for n samples, N vertices and rank r: the observations, the factor
@@ -8,10 +9,12 @@
 pub mod builder;
 pub mod observations;
 pub mod prior;
+pub mod scans;
 
 pub use builder::{build, Options, Report};
 pub use observations::Observations;
 pub use prior::{attach_prior, prior, PriorOptions, SKIN_TONE};
+pub use scans::{registration_colors, ColorKind, ColoredScan, ScanColors};
 
 use crate::error::Result;
 use crate::model::{ColorSource, Momo};
