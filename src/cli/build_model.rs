@@ -80,7 +80,8 @@ pub fn run(a: Args) -> Result<()> {
             }
         }
         println!(
-            "  colour from scans: {} of {} neutral faces' scans, {:.1}% of their vertices' colours              missing, {} vertices seen by no scan",
+            "  colour from scans: {} of {} neutral faces' scans, {:.1}% of their vertices' colours \
+             missing, {} vertices seen by no scan",
             c.samples,
             report.color_scans.len(),
             100.0 * c.missing,

@@ -106,7 +106,14 @@ pub struct TexturedMesh {
 /// its texture coordinates.
 struct Material {
     name: String,
-    map_kd: Option<(PathBuf, [f64; 2], [f64; 2])>,
+    map_kd: Option<(PathBuf, UvTransform)>,
+}
+
+/// uv ↦ uv · scale + offset (`map_Kd -s`, `-o`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct UvTransform {
+    offset: [f64; 2],
+    scale: [f64; 2],
 }
 
 impl TexturedMesh {
@@ -154,11 +161,11 @@ impl TexturedMesh {
         }
         // Textures by path, each read once however many materials share it.
         let mut textures: Vec<Texture> = Vec::new();
-        let mut by_material: Vec<Option<(u32, [f64; 2], [f64; 2])>> = Vec::new();
+        let mut by_material: Vec<Option<(u32, UvTransform)>> = Vec::new();
         for m in &materials {
             by_material.push(match &m.map_kd {
                 None => None,
-                Some((p, o, s)) => {
+                Some((p, xf)) => {
                     let k = match textures.iter().position(|t| t.path == *p) {
                         Some(k) => k,
                         None => {
@@ -166,7 +173,7 @@ impl TexturedMesh {
                             textures.len() - 1
                         }
                     };
-                    Some((k as u32, *o, *s))
+                    Some((k as u32, *xf))
                 }
             });
         }
@@ -191,13 +198,14 @@ impl TexturedMesh {
                 Some(k) => per_name[k as usize],
                 None => only,
             };
-            let Some((tx, o, s)) = mat.and_then(|k| by_material[k]) else {
+            let Some((tx, xf)) = mat.and_then(|k| by_material[k]) else {
                 continue;
             };
             let Some(corners) = uv_triangles[t].as_mut() else {
                 continue;
             };
             triangle_texture[t] = Some(tx);
+            let (o, s) = (xf.offset, xf.scale);
             if o != [0.0; 2] || s != [1.0; 2] {
                 let m = mat.unwrap_or(0);
                 for c in corners.iter_mut() {
@@ -256,11 +264,23 @@ impl TexturedMesh {
 /// The `.mtl` files of one `mtllib` line: the whole argument when it names a file (a name with
 /// spaces), else each word, as the format has it.
 fn library_files(dir: &Path, lib: &str) -> Vec<PathBuf> {
-    let whole = dir.join(lib);
+    let whole = beside(dir, lib);
     if whole.is_file() || !lib.contains(char::is_whitespace) {
         return vec![whole];
     }
-    lib.split_whitespace().map(|w| dir.join(w)).collect()
+    lib.split_whitespace().map(|w| beside(dir, w)).collect()
+}
+
+/// `name` relative to `dir` (an absolute name as is), without `./` steps, so that messages name
+/// the file as a user would; Windows separators as `/`.
+fn beside(dir: &Path, name: &str) -> PathBuf {
+    let name = name.replace('\\', "/");
+    dir.join(
+        Path::new(&name)
+            .components()
+            .filter(|c| *c != std::path::Component::CurDir)
+            .collect::<PathBuf>(),
+    )
 }
 
 fn read_mtl(path: &Path) -> Result<Vec<Material>> {
@@ -296,8 +316,8 @@ fn read_mtl(path: &Path) -> Result<Vec<Material>> {
                 let Some(m) = out.last_mut() else {
                     return Err(at("map_Kd before any newmtl".into()));
                 };
-                let (file, o, s) = map_options(rest).map_err(at)?;
-                m.map_kd = Some((dir.join(file.replace('\\', "/")), o, s));
+                let (file, offset, scale) = map_options(rest).map_err(at)?;
+                m.map_kd = Some((beside(dir, &file), UvTransform { offset, scale }));
             }
             _ => {}
         }

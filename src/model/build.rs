@@ -198,7 +198,22 @@ pub fn build(o: &Options, progress: &dyn Progress) -> Result<(Momo, Report)> {
                 pairs.neutral.iter().map(|&i| regs[i].clone()).collect();
             progress.scans(neutral_regs.len());
             let (obs, scans) =
-                color::scans::observations(&neutral_regs, n_points, o.color_distance, &tick)?;
+                color::scans::observations(&neutral_regs, n_points, o.color_distance, &tick)
+                    .map_err(|e| match e.path().map(std::path::Path::to_path_buf) {
+                        // The way around a scan whose colours cannot be read, said where it
+                        // stops the build.
+                        Some(p) => Error::file(
+                            &p,
+                            Error::new(
+                                e.kind(),
+                                format!(
+                                    "{} (--color prior builds without the scans' colours)",
+                                    e.message()
+                                ),
+                            ),
+                        ),
+                        None => e,
+                    })?;
             (Some(obs), scans)
         }
         ColorPart::Prior | ColorPart::None => (None, Vec::new()),
@@ -210,12 +225,14 @@ pub fn build(o: &Options, progress: &dyn Progress) -> Result<(Momo, Report)> {
                 &o.registrations,
                 match color_scans.iter().find(|s| s.used()) {
                     None => format!(
-                        "--color scans: none of the {} neutral faces' scans has colours (vertex                          colours, or an OBJ texture) within {} mm of its registration",
+                        "--color scans: none of the {} neutral faces' scans has colours (vertex \
+                         colours, or an OBJ texture) within {} mm of its registration",
                         color_scans.len(),
                         o.color_distance
                     ),
                     Some(s) => format!(
-                        "--color scans: only the scan of {} has colours; a colour model needs at                          least 2",
+                        "--color scans: only the scan of {} has colours; a colour model needs at \
+                         least 2",
                         s.name
                     ),
                 },
@@ -329,9 +346,6 @@ pub fn build(o: &Options, progress: &dyn Progress) -> Result<(Momo, Report)> {
             progress.step("colour model");
             let r = color::attach_scans(&mut momo, &obs, &Default::default())
                 .map_err(|e| e.in_file(&o.registrations))?;
-            momo.info
-                .parameters
-                .push(("colorDistance".into(), o.color_distance.to_string()));
             report.color = Some(r);
         }
         _ if o.color == ColorPart::None => {}
