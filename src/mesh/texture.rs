@@ -74,7 +74,14 @@ impl Texture {
 
     /// The bilinear colour at OBJ texture coordinates `uv`, RGB in [0, 1].
     pub fn sample(&self, uv: [f64; 2]) -> [f32; 3] {
-        let wrap = |t: f64| t - t.floor();
+        // Repeat outside [0, 1] only: u = 1 is the image's right edge, not its left.
+        let wrap = |t: f64| {
+            if (0.0..=1.0).contains(&t) {
+                t
+            } else {
+                t - t.floor()
+            }
+        };
         // Texel centres at (i + 0.5) / size; the flip puts v = 1 on row 0.
         let x = wrap(uv[0]) * self.width as f64 - 0.5;
         let y = (1.0 - wrap(uv[1])) * self.height as f64 - 0.5;
@@ -243,7 +250,8 @@ impl TexturedMesh {
             uv[0] += w * q[0];
             uv[1] += w * q[1];
         }
-        Some(tex.sample(uv))
+        // Coordinates scaled past f64's range by a material's -s have no texel.
+        uv.iter().all(|c| c.is_finite()).then(|| tex.sample(uv))
     }
 
     /// The vertex colours' barycentric interpolation (RGB), or None without vertex colours.
@@ -377,6 +385,9 @@ mod tests {
         assert_eq!(t.sample([0.25, 0.75]), [1.0, 0.0, 0.0]);
         assert_eq!(t.sample([0.75, 0.75]), [0.0, 1.0, 0.0]);
         assert_eq!(t.sample([0.25, 0.25]), [0.0, 0.0, 1.0]);
+        // The edges clamp; u = 1 is the right edge, 1.25 repeats to 0.25.
+        assert_eq!(t.sample([1.0, 1.0]), [0.0, 1.0, 0.0]);
+        assert_eq!(t.sample([1.25, -0.75]), [0.0, 0.0, 1.0]);
         let mid = t.sample([0.5, 0.5]);
         for (m, e) in mid.iter().zip([0.5, 0.5, 0.5]) {
             assert!((m - e).abs() < 1e-6, "{mid:?}");
