@@ -425,6 +425,9 @@ fn build_model_takes_the_colour_mean_from_the_scans() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{stderr}");
     assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+    o.color_distance = f64::NAN;
+    let e = build(&o, &Quiet).unwrap_err().to_string();
+    assert!(e.starts_with("--color-distance"), "{e}");
 }
 
 #[test]

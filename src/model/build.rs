@@ -193,6 +193,14 @@ pub fn build(o: &Options, progress: &dyn Progress) -> Result<(Momo, Report)> {
     // Read before the PCAs, so that a broken scan or texture stops the build early.
     let n_points = topology.positions.len();
     let (observations, color_scans) = match o.color {
+        ColorPart::Auto | ColorPart::Scans
+            if !(o.color_distance.is_finite() && o.color_distance > 0.0) =>
+        {
+            return Err(Error::config(format!(
+                "--color-distance must be a positive number of mm, got {}",
+                o.color_distance
+            )));
+        }
         ColorPart::Auto | ColorPart::Scans => {
             let neutral_regs: Vec<Registration> =
                 pairs.neutral.iter().map(|&i| regs[i].clone()).collect();
