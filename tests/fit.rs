@@ -436,3 +436,61 @@ fn bad_inputs_get_one_line_naming_the_file() {
     );
     assert!(!out.exists(), "a failed fit left {out:?}");
 }
+
+/// The shipped iBUG-68 → BFM-2017 mapping names landmarks a BFM-layout model has, and keeps
+/// BFM's sides: its "right.*" points lie at x < 0 (the subject's right, the photo's left), where
+/// iBUG puts 36–41, 48 and 31, the points on the left of the photo.
+#[test]
+fn the_bfm_mapping_keeps_the_sides_of_the_face() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/ibug68-to-bfm2017.json");
+    let map: std::collections::BTreeMap<String, String> =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let mut momo = common::dome_momo(30, 3, 0, 2);
+    let mesh = momo.reference.clone();
+    let nearest = |q: [f64; 2]| {
+        let v = mesh
+            .positions
+            .iter()
+            .enumerate()
+            .min_by(|a, b| {
+                let d = |p: &[f64; 3]| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2);
+                d(a.1).total_cmp(&d(b.1))
+            })
+            .unwrap()
+            .0;
+        mesh.positions[v]
+    };
+    // Where BFM's names say the points are, in its frame (x towards the subject's left).
+    momo.landmarks = map
+        .values()
+        .enumerate()
+        .map(|(i, name)| {
+            let x = if name.starts_with("right.") {
+                -30.0
+            } else if name.starts_with("left.") {
+                30.0
+            } else {
+                0.0
+            };
+            facemorph::landmarks::Landmark {
+                id: name.clone(),
+                point: nearest([x, -40.0 + 5.0 * i as f64]),
+                noise: None,
+            }
+        })
+        .collect();
+    let model = FitModel::new(momo, Path::new("bfm.h5"), 0).unwrap();
+    let ids: Vec<String> = (0..68).map(|i| i.to_string()).collect();
+    let vertices = model.landmark_vertices(&ids, Some(&path)).unwrap();
+    assert_eq!(vertices.iter().flatten().count(), map.len());
+    let x = |id: usize| mesh.positions[vertices[id].unwrap() as usize][0];
+    for id in [31, 36, 39, 48] {
+        assert!(x(id) < -10.0, "iBUG {id} is on the photo's left");
+    }
+    for id in [35, 42, 45, 54] {
+        assert!(x(id) > 10.0, "iBUG {id} is on the photo's right");
+    }
+    for id in [8, 30, 33, 51, 57, 62, 66] {
+        assert!(x(id).abs() < 10.0, "iBUG {id} is on the midline");
+    }
+}
