@@ -32,7 +32,7 @@ pub enum Args {
         #[arg(long, default_value_t = 15000)]
         fitting_vertices: usize,
         /// Weight of the image term (1: independent pixels).
-        #[arg(long, default_value_t = 1.0)]
+        #[arg(long, default_value_t = facemorph::fit::run::IMAGE_WEIGHT)]
         image_weight: f64,
     },
     /// Known-truth correspondence (Gaussian and face prior, three target extents), then

@@ -47,8 +47,8 @@ pub struct Batch {
     #[arg(long, default_value_t = 15000)]
     pub fitting_vertices: usize,
     /// Weight of the image term in the posterior (1: every pixel an independent observation, as
-    /// scalismo-faces; smaller trusts the landmarks and the prior more).
-    #[arg(long, default_value_t = 1.0)]
+    /// scalismo-faces; the default counts about one per 20 pixels, see `fit::run::IMAGE_WEIGHT`).
+    #[arg(long, default_value_t = super::run::IMAGE_WEIGHT)]
     pub image_weight: f64,
     /// Keep fit folders that are complete.
     #[arg(long)]

@@ -21,6 +21,15 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+/// The image term's default weight in the posterior. Pixels are not independent observations:
+/// a misfit (a shading error, a slightly wrong silhouette, resampling blur) spreads over
+/// neighbouring pixels, so the independent-pixel likelihood counts the same evidence many times
+/// and outweighs the landmarks and the prior. 0.05 counts about one observation per 20 pixels
+/// (a residual correlation length of ~4.5 px). On 10 known faces (`bench fit`) it beats 1 (the
+/// original's) on every error: shape 3.77 vs 4.20 mm, face region 2.64 vs 2.98 mm, yaw 0.71°
+/// vs 1.17°, landmarks 1.54 vs 2.04 px.
+pub const IMAGE_WEIGHT: f64 = 0.05;
+
 #[derive(Clone, Debug)]
 pub struct Options {
     pub landmark_steps: usize,
@@ -50,7 +59,7 @@ impl Default for Options {
             pixel: PixelModel::default(),
             backend: Backend::Auto,
             mapping: None,
-            image_weight: 1.0,
+            image_weight: IMAGE_WEIGHT,
         }
     }
 }
@@ -196,6 +205,21 @@ impl LightFit {
     fn buffers(&mut self, p: &Parameters) -> crate::render::layers::Buffers {
         let mut scene = p.scene;
         scene.camera = scene.camera.scaled(1.0 / self.factor as f64);
+        let a = self.coefficients(p);
+        self.renderer.buffers(&scene, &a, &p.color)
+    }
+
+    /// ln p(photo | face) at quarter resolution, each pixel standing for the pixels it covers:
+    /// the image term at a sixteenth of the cost, for the shape refinement's gradients.
+    pub fn log_likelihood(&mut self, p: &Parameters) -> Result<f64> {
+        let mut scene = p.scene;
+        scene.camera = scene.camera.scaled(1.0 / self.factor as f64);
+        let a = self.coefficients(p);
+        let e = self.renderer.evaluate(&scene, &a, &p.color)?;
+        Ok(e.log_likelihood * (self.factor * self.factor) as f64)
+    }
+
+    fn coefficients(&self, p: &Parameters) -> Vec<f64> {
         let (s, e) = self.model_split;
         let mut a = vec![0.0; s + e];
         for (i, v) in p.shape.iter().take(s).enumerate() {
@@ -204,7 +228,7 @@ impl LightFit {
         for (i, v) in p.expression.iter().take(e).enumerate() {
             a[s + i] = *v;
         }
-        self.renderer.buffers(&scene, &a, &p.color)
+        a
     }
 
     pub fn fit(&mut self, p: &Parameters) -> Option<ShLight> {
@@ -402,7 +426,10 @@ pub fn fit(
         if let Some(l) = light.fit(&start) {
             start.scene.light = l;
         }
-        if let Some(c) = light.fit_color(&start, o.pixel.sigma) {
+        // The image term's weight tempers the colour fit alike (σ / √w): untempered, the colour
+        // comes out 4× the prior's typical norm, and the chain bends the shape to match it.
+        let sigma = o.pixel.sigma / o.image_weight.max(1e-12).sqrt();
+        if let Some(c) = light.fit_color(&start, sigma) {
             start.color = c;
         }
     }
