@@ -225,7 +225,7 @@ fn obj_errors() {
     expect_err(
         "e.obj",
         format!("{tri}f 1 2 x\n").as_bytes(),
-        "malformed face",
+        "malformed vertex index",
     );
     expect_err(
         "e.obj",

@@ -208,12 +208,18 @@ fn parse_obj(
 /// The texture coordinate of a face vertex `v/vt[/vn]` (None for `v` or `v//vn`), 1-based or
 /// negative = relative to the `vt` lines so far.
 fn uv_ref(word: &str, defined: usize) -> std::result::Result<Option<u32>, String> {
-    let Some(vt) = word.split('/').nth(1).filter(|s| !s.is_empty()) else {
-        return Ok(None);
-    };
-    let i: i64 = vt
+    match word.split('/').nth(1).filter(|s| !s.is_empty()) {
+        None => Ok(None),
+        Some(vt) => index(vt, word, defined, "texture coordinate").map(Some),
+    }
+}
+
+/// One index of a face vertex `word`: 1-based, or negative = relative to the `what`s defined so
+/// far.
+fn index(field: &str, word: &str, defined: usize, what: &str) -> std::result::Result<u32, String> {
+    let i: i64 = field
         .parse()
-        .map_err(|_| format!("malformed texture index in face vertex '{word}'"))?;
+        .map_err(|_| format!("malformed {what} index in face vertex '{word}'"))?;
     let index = match i {
         0 => return Err(format!("face vertex '{word}': OBJ indices start at 1")),
         i if i > 0 => i - 1,
@@ -221,12 +227,10 @@ fn uv_ref(word: &str, defined: usize) -> std::result::Result<Option<u32>, String
     };
     if index < 0 {
         return Err(format!(
-            "face vertex '{word}' points before the first texture coordinate ({defined} defined so far)"
+            "face vertex '{word}' points before the first {what} ({defined} defined so far)"
         ));
     }
-    u32::try_from(index)
-        .map(Some)
-        .map_err(|_| format!("face vertex '{word}': texture index out of range"))
+    u32::try_from(index).map_err(|_| format!("face vertex '{word}': {what} index out of range"))
 }
 
 /// The values of a `v` line: x y z, x y z w, x y z r g b or x y z r g b a.
@@ -301,21 +305,12 @@ pub fn read_vertex_prefix(path: &Path, k: usize) -> Result<Vec<[f64; 3]>> {
 
 /// `v`, `v/vt`, `v//vn` or `v/vt/vn`, 1-based, or negative = relative to the vertices so far.
 fn vertex_ref(word: &str, defined: usize) -> std::result::Result<u32, String> {
-    let v = word.split('/').next().unwrap_or("");
-    let i: i64 = v
-        .parse()
-        .map_err(|_| format!("malformed face vertex '{word}'"))?;
-    let index = match i {
-        0 => return Err(format!("face vertex '{word}': OBJ indices start at 1")),
-        i if i > 0 => i - 1,
-        i => defined as i64 + i,
-    };
-    if index < 0 {
-        return Err(format!(
-            "face vertex '{word}' points before the first vertex ({defined} defined so far)"
-        ));
-    }
-    u32::try_from(index).map_err(|_| format!("face vertex '{word}' is out of range"))
+    index(
+        word.split('/').next().unwrap_or(""),
+        word,
+        defined,
+        "vertex",
+    )
 }
 
 pub(super) fn write(mesh: &TriangleMesh) -> Vec<u8> {
