@@ -47,7 +47,8 @@ pub struct Batch {
     #[arg(long, default_value_t = 15000)]
     pub fitting_vertices: usize,
     /// Weight of the image term in the posterior (1: every pixel an independent observation, as
-    /// scalismo-faces; the default counts about one per 20 pixels, see `fit::run::IMAGE_WEIGHT`).
+    /// scalismo-faces; the default counts about one per 20 pixels, as neighbouring pixels' misfits
+    /// go together).
     #[arg(long, default_value_t = super::run::IMAGE_WEIGHT)]
     pub image_weight: f64,
     /// Keep fit folders that are complete.
