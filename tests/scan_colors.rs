@@ -492,3 +492,38 @@ fn a_bad_texture_or_material_library_is_one_line_naming_it() {
         "{e}"
     );
 }
+
+/// `register` records its target as given and as an absolute path: a relative name that does not
+/// resolve from where build-model runs falls back to the absolute one; neither resolving is one
+/// error naming the scan.
+#[test]
+fn a_scan_is_found_from_any_folder() {
+    use facemorph::model::color::scans::scan_of;
+    use facemorph::model::training::Registration;
+    let dir = tempfile::tempdir().unwrap();
+    let scan = dir.path().join("scan.ply");
+    std::fs::write(&scan, "ply").unwrap();
+    let reg = dir.path().join("reg/a");
+    std::fs::create_dir_all(&reg).unwrap();
+    let registration = Registration {
+        name: "a".into(),
+        mesh: reg.join("registered.ply"),
+    };
+    let report = |v: serde_json::Value| std::fs::write(reg.join("report.json"), v.to_string());
+    report(
+        serde_json::json!({"name": "a", "status": "ok", "mesh": "elsewhere/scan.ply",
+        "mesh_absolute": scan}),
+    )
+    .unwrap();
+    assert_eq!(scan_of(&registration).unwrap(), Some(scan.clone()));
+    report(
+        serde_json::json!({"name": "a", "status": "ok", "mesh": "elsewhere/scan.ply",
+        "mesh_absolute": dir.path().join("gone.ply")}),
+    )
+    .unwrap();
+    let e = scan_of(&registration).unwrap_err().to_string();
+    assert!(
+        e.contains("elsewhere/scan.ply") && e.contains("does not exist"),
+        "{e}"
+    );
+}

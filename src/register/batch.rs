@@ -132,12 +132,22 @@ pub fn parse_shard(s: &str) -> Result<(usize, usize)> {
     Ok((i, n))
 }
 
+fn absolute(p: &Path) -> String {
+    std::path::absolute(p)
+        .unwrap_or_else(|_| p.to_path_buf())
+        .display()
+        .to_string()
+}
+
 #[derive(Serialize)]
 struct TargetReport<'a> {
     name: &'a str,
     status: &'a str,
     error: Option<String>,
+    /// The target as given (relative to the folder `register` ran in) and as an absolute path,
+    /// so a later step (build-model's scan colours) finds it from anywhere.
     mesh: String,
+    mesh_absolute: String,
     registration: Option<&'a super::Report>,
 }
 
@@ -304,6 +314,7 @@ pub fn run(a: &Batch, progress: &dyn Progress) -> Result<Vec<Row>> {
                     status: "ok",
                     error: None,
                     mesh: t.mesh.display().to_string(),
+                    mesh_absolute: absolute(&t.mesh),
                     registration: Some(&report),
                 };
                 publish(&a.output, &t.name, files, &r)?;
@@ -323,6 +334,7 @@ pub fn run(a: &Batch, progress: &dyn Progress) -> Result<Vec<Row>> {
                     status: "failed",
                     error: Some(e.to_string()),
                     mesh: t.mesh.display().to_string(),
+                    mesh_absolute: absolute(&t.mesh),
                     registration: None,
                 };
                 publish(&a.output, &t.name, Vec::new(), &r)?;

@@ -11,8 +11,8 @@
 //! BFM's colours are.
 //!
 //! The scan is the one `register` recorded in the registration's `report.json` (`"mesh"`), in
-//! whose frame `registered.ply` lies. Relative paths there are relative to the folder `register`
-//! ran in, so they are read from the current folder.
+//! whose frame `registered.ply` lies: as given to `register` (relative to the folder it ran in,
+//! so read from the current folder), else as the absolute path it also records.
 
 use super::observations::Observations;
 use crate::closest_point::FlatBvh;
@@ -131,23 +131,28 @@ pub fn scan_of(reg: &Registration) -> Result<Option<PathBuf>> {
     match &v["mesh"] {
         serde_json::Value::Null => Ok(None),
         serde_json::Value::String(s) if !s.is_empty() => {
+            // As given to `register` (from the folder it ran in), else its absolute form.
             let p = PathBuf::from(s);
-            if !p.is_file() {
-                return Err(Error::file(
-                    &p,
-                    format!(
-                        "the scan that {} names does not exist{}",
-                        report.display(),
-                        if p.is_relative() {
-                            " (a relative path is read from the current folder, as `register` \
-                             wrote it from its own)"
-                        } else {
-                            ""
-                        }
-                    ),
-                ));
+            let absolute = v["mesh_absolute"].as_str().map(PathBuf::from);
+            if p.is_file() {
+                return Ok(Some(p));
             }
-            Ok(Some(p))
+            if let Some(a) = absolute.filter(|a| a.is_file()) {
+                return Ok(Some(a));
+            }
+            Err(Error::file(
+                &p,
+                format!(
+                    "the scan that {} names does not exist{}",
+                    report.display(),
+                    if p.is_relative() {
+                        " (a relative path is read from the current folder, as `register` \
+                         wrote it from its own)"
+                    } else {
+                        ""
+                    }
+                ),
+            ))
         }
         other => Err(Error::file(
             &report,
