@@ -2,7 +2,8 @@
 //! colour, yaw up to ±45°, random light) rendered over crops of a real photo, fitted from the
 //! image and their true landmarks perturbed by 2 px noise, once with the landmark chain only and
 //! once in full. Shape error is the mean vertex distance of the fitted face (shape + expression)
-//! to the true one after a rigid alignment; pose errors in degrees; 2-D landmark error against the
+//! to the true one after a rigid alignment, over the whole mesh, the face the landmarks outline,
+//! and the surface the photo shows; pose errors in degrees; 2-D landmark error against the
 //! noise-free positions. Also the full fit's wall time, step rate and evaluation rate.
 
 use crate::error::Result;
@@ -27,6 +28,8 @@ pub struct Row {
     /// landmarks outline (reference vertices inside their x–y box, in front).
     pub shape_mm: [f64; 2],
     pub face_mm: [f64; 2],
+    /// Over the surface the photo shows (vertices of the triangles the true rendering covers).
+    pub visible_mm: [f64; 2],
     pub yaw_deg: [f64; 2],
     pub pitch_deg: [f64; 2],
     pub roll_deg: [f64; 2],
@@ -37,6 +40,8 @@ pub struct Row {
 
 pub struct Synthetic {
     pub photo: RgbImage,
+    /// Vertices of the triangles the photo shows.
+    pub visible: Vec<usize>,
     pub landmarks: Vec<(String, [f64; 2])>,
     pub truth_2d: Vec<[f64; 2]>,
     pub truth: Parameters,
@@ -101,7 +106,15 @@ pub fn synthetic(
         Arc::new(Target::new(&back)),
         PixelModel::default(),
     );
-    let photo = cpu.buffers(&truth.scene, &a, &truth.color).over(&back, 1.0);
+    let buffers = cpu.buffers(&truth.scene, &a, &truth.color);
+    let mut shown = vec![false; model.full.vertex_count()];
+    for px in buffers.pixels.iter().flatten() {
+        for &v in &model.full.triangles[px.triangle as usize] {
+            shown[v as usize] = true;
+        }
+    }
+    let visible = (0..shown.len()).filter(|&v| shown[v]).collect();
+    let photo = buffers.over(&back, 1.0);
     let mesh = model.momo.instance(&truth.shape, &truth.expression, &[]);
     let mut landmarks = vec![];
     let mut truth_2d = vec![];
@@ -120,6 +133,7 @@ pub fn synthetic(
     }
     Synthetic {
         photo,
+        visible,
         landmarks,
         truth_2d,
         truth,
@@ -206,6 +220,10 @@ pub fn run(
             row.face_mm[k] = shape_error(
                 &pick(&mesh.positions, &region),
                 &pick(&truth_mesh.positions, &region),
+            )?;
+            row.visible_mm[k] = shape_error(
+                &pick(&mesh.positions, &s.visible),
+                &pick(&truth_mesh.positions, &s.visible),
             )?;
             let (tp, fp) = (&s.truth.scene.pose, &p.scene.pose);
             row.yaw_deg[k] = (fp.yaw - tp.yaw).to_degrees().abs();
@@ -304,11 +322,12 @@ pub fn report(
         o.landmark_steps, o.image_steps
     ));
     out(format!(
-        "{:>4} {:>8} {:>15} {:>15} {:>13} {:>13} {:>13} {:>15} {:>8} {:>7}",
+        "{:>4} {:>8} {:>15} {:>15} {:>15} {:>13} {:>13} {:>13} {:>15} {:>8} {:>7}",
         "face",
         "yaw",
         "shape (mm)",
         "face reg. (mm)",
+        "visible (mm)",
         "yaw err (°)",
         "pitch err",
         "roll err",
@@ -317,10 +336,10 @@ pub fn report(
         "evals"
     ));
     // One line of pairs: (landmark-only, full) for each error, then time and evaluations.
-    let line = |label: String, pairs: [[f64; 2]; 6], secs: f64, evals: f64| {
+    let line = |label: String, pairs: [[f64; 2]; 7], secs: f64, evals: f64| {
         let mut l = label;
         for (i, [a, b]) in pairs.iter().enumerate() {
-            let w = if i < 2 { 7 } else { 6 };
+            let w = if i < 3 { 7 } else { 6 };
             l += &format!(" {a:>w$.2} / {b:<5.2}");
         }
         l + &format!(" {secs:>8.1} {evals:>7.0}")
@@ -329,6 +348,7 @@ pub fn report(
         [
             r.shape_mm,
             r.face_mm,
+            r.visible_mm,
             r.yaw_deg,
             r.pitch_deg,
             r.roll_deg,
@@ -345,7 +365,7 @@ pub fn report(
         ));
     })?;
     let n = rows.len().max(1) as f64;
-    let mut mean = [[0.0; 2]; 6];
+    let mut mean = [[0.0; 2]; 7];
     for r in &rows {
         for (m, p) in mean.iter_mut().zip(pairs(r)) {
             m[0] += p[0] / n;
@@ -360,8 +380,12 @@ pub fn report(
         .filter(|r| r.shape_mm[1] < r.shape_mm[0])
         .count();
     let better_face = rows.iter().filter(|r| r.face_mm[1] < r.face_mm[0]).count();
+    let better_visible = rows
+        .iter()
+        .filter(|r| r.visible_mm[1] < r.visible_mm[0])
+        .count();
     out(format!(
-        "the full fit beats the landmark-only fit on shape error for {better} of {} faces ({better_face} in the face region)",
+        "the full fit beats the landmark-only fit on shape error for {better} of {} faces ({better_face} in the face region, {better_visible} on the visible surface)",
         rows.len()
     ));
     let mut backends = vec![crate::gpu::Backend::Cpu];
