@@ -388,6 +388,20 @@ pub fn report(
         "the full fit beats the landmark-only fit on shape error for {better} of {} faces ({better_face} in the face region, {better_visible} on the visible surface)",
         rows.len()
     ));
+    // Chains over a broad posterior make each face's figure noisy: say how large a difference
+    // these faces can show.
+    let paired = |f: &dyn Fn(&Row) -> [f64; 2]| {
+        let d: Vec<f64> = rows.iter().map(|r| f(r)[1] - f(r)[0]).collect();
+        let m = d.iter().sum::<f64>() / n;
+        let var = d.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+        format!("{m:+.2} ± {:.2}", (var / n).sqrt())
+    };
+    out(format!(
+        "full − landmark-only, mean ± standard error (mm): whole mesh {}, face region {}, visible surface {}",
+        paired(&|r| r.shape_mm),
+        paired(&|r| r.face_mm),
+        paired(&|r| r.visible_mm)
+    ));
     let mut backends = vec![crate::gpu::Backend::Cpu];
     if crate::gpu::context().is_some() {
         backends.insert(0, crate::gpu::Backend::Gpu);
