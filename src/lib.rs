@@ -10,7 +10,7 @@
 //!
 //! ```text
 //! layer 1: error
-//! layer 2: vec3 stats output similarity dense
+//! layer 2: vec3 stats output similarity dense view
 //! layer 3: gpu
 //! layer 4: mesh
 //! layer 5: landmarks statismo
@@ -45,5 +45,6 @@ pub mod similarity;
 pub mod statismo;
 pub mod stats;
 pub mod vec3;
+pub mod view;
 
 pub use error::{Error, Result};

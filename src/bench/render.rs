@@ -810,6 +810,24 @@ impl Resolution {
     }
 }
 
+/// `bench render` as lines: the header, each resolution's rows as it finishes, the summary.
+pub fn report(setup: &Setup, out: &mut dyn FnMut(String)) -> Result<()> {
+    let header = header(setup);
+    for l in header.lines(setup) {
+        out(l);
+    }
+    let done = run(setup, &mut |r| {
+        for l in r.lines() {
+            out(l);
+        }
+    })?;
+    out(String::new());
+    for l in summary(&header, &done) {
+        out(l);
+    }
+    Ok(())
+}
+
 /// Which proposal kinds reach the target at the default fitting resolution, and what limits
 /// the rest (the largest stage of each kind that misses it).
 pub fn summary(header: &Header, resolutions: &[Resolution]) -> Vec<String> {

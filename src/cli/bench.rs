@@ -195,26 +195,12 @@ pub fn run(a: Args) -> Result<()> {
             bench::register::report(&own_exe()?, &setup, &mut print)
         }
         Args::Render { quick } => {
-            use bench::render;
             let setup = if quick {
-                render::Setup::quick()
+                bench::render::Setup::quick()
             } else {
-                render::Setup::full()
+                bench::render::Setup::full()
             };
-            let header = render::header(&setup);
-            for l in header.lines(&setup) {
-                println!("{l}");
-            }
-            let done = render::run(&setup, &mut |r| {
-                for l in r.lines() {
-                    println!("{l}");
-                }
-            })?;
-            println!();
-            for l in render::summary(&header, &done) {
-                println!("{l}");
-            }
-            Ok(())
+            bench::render::report(&setup, &mut print)
         }
         Args::ClosestPoint { n, data } => {
             println!("machine: {}", bench::machine());

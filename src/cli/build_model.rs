@@ -46,64 +46,11 @@ pub fn run(a: Args) -> Result<()> {
     bar.set_message("writing");
     facemorph::model::file::write_momo(&a.output, &model)?;
     bar.finish_and_clear();
-    for s in &report.skipped {
-        eprintln!("warning: {s}: its registration failed; left out");
+    for w in report.warnings(a.build.color_distance) {
+        eprintln!("warning: {w}");
     }
-    println!(
-        "build-model: {} registrations ({} neutral, {} expression pairs), aligned by {:?} in {} rounds",
-        report.registrations,
-        report.neutral,
-        report.expressions,
-        report.alignment.alignment,
-        report.alignment.rounds
-    );
-    let s = &report.shape;
-    println!(
-        "  shape: rank {} of {}, {:.2}% of the variance, noise variance {:.3e} mm²",
-        s.kept,
-        s.eigenvalues.len(),
-        100.0 * s.captured,
-        s.noise_variance
-    );
-    if let Some(e) = &report.expression {
-        println!(
-            "  expression: rank {} of {}, {:.2}% of the variance",
-            e.kept,
-            e.eigenvalues.len(),
-            100.0 * e.captured
-        );
+    for l in report.lines(&model, &a.output) {
+        println!("{l}");
     }
-    if let Some(c) = &report.color {
-        for s in &report.color_scans {
-            if let Some(note) = s.note(a.build.color_distance) {
-                eprintln!("warning: {note}");
-            }
-        }
-        println!(
-            "  colour from scans: {} of {} neutral faces' scans, {:.1}% of their vertices' colours \
-             missing, {} vertices seen by no scan",
-            c.samples,
-            report.color_scans.len(),
-            100.0 * c.missing,
-            c.unobserved
-        );
-    }
-    match &model.color {
-        Some(c) => println!(
-            "  colour: rank {} ({}{})",
-            c.rank(),
-            model.color_source().map_or("?".into(), |s| s.to_string()),
-            report
-                .color_fallback
-                .as_ref()
-                .map_or(String::new(), |why| format!(": {why}"))
-        ),
-        None => println!("  colour: none"),
-    }
-    println!(
-        "build-model: wrote {} in {:.1} s",
-        a.output.display(),
-        report.seconds
-    );
     Ok(())
 }

@@ -3,7 +3,6 @@
 use facemorph::eval::correspondence::correspondence;
 use facemorph::eval::landmarks::{landmarks, LandmarkArgs};
 use facemorph::eval::Skipped;
-use facemorph::stats::ErrorStats;
 use facemorph::Result;
 use std::path::PathBuf;
 
@@ -44,6 +43,12 @@ pub enum Args {
     },
 }
 
+fn print(lines: Vec<String>) {
+    for l in lines {
+        println!("{l}");
+    }
+}
+
 fn notes(skipped: &[Skipped]) {
     for s in skipped {
         eprintln!("note: skipping {}: {}", s.name, s.reason);
@@ -56,28 +61,7 @@ pub fn run(a: Args) -> Result<()> {
             let out = a.registrations.join("eval-landmarks.json");
             let eval = landmarks(&a)?;
             notes(&eval.skipped);
-            println!(
-                "{:<24} {:>4} {:>10} {:>10}",
-                "target", "n", "mean (mm)", "max (mm)"
-            );
-            for t in &eval.targets {
-                println!("{:<24} {:>4} {:>10.3} {:>10.3}", t.name, t.n, t.mean, t.max);
-            }
-            println!();
-            println!(
-                "{:<12} {:>5} {:>10} {:>10}",
-                "region", "n", "mean (mm)", "std (mm)"
-            );
-            for r in &eval.regions {
-                println!(
-                    "{:<12} {:>5} {:>10.3} {:>10.3}",
-                    r.region, r.stats.n, r.stats.mean, r.stats.std
-                );
-            }
-            println!(
-                "{:<12} {:>5} {:>10.3} {:>10.3}",
-                "all", eval.all.n, eval.all.mean, eval.all.std
-            );
+            print(eval.lines());
             println!(
                 "eval landmarks: {} targets, {} skipped; wrote {}",
                 eval.targets.len(),
@@ -91,25 +75,7 @@ pub fn run(a: Args) -> Result<()> {
         } => {
             let eval = correspondence(&registrations, &truth)?;
             notes(&eval.skipped);
-            println!(
-                "{:<24} {:>8} {:>10} {:>10} {:>10} {:>10}",
-                "target", "vertices", "mean (mm)", "median", "p95", "max"
-            );
-            let row = |name: &str, s: &ErrorStats| {
-                println!(
-                    "{:<24} {:>8} {:>10.3} {:>10.3} {:>10.3} {:>10.3}",
-                    name, s.n, s.mean, s.median, s.p95, s.max
-                )
-            };
-            for t in &eval.targets {
-                row(&t.name, &t.stats);
-            }
-            row("overall", &eval.overall);
-            println!();
-            println!("by distance from the reference's border (all targets):");
-            for b in &eval.overall_bands {
-                row(&b.label(), &b.stats);
-            }
+            print(eval.lines());
             println!(
                 "eval correspondence: {} targets, {} skipped; wrote {}",
                 eval.targets.len(),
@@ -134,21 +100,7 @@ pub fn run(a: Args) -> Result<()> {
             };
             let c = evaluate(&build, &o, &facemorph::model::build::Quiet)?;
             c.write(&output)?;
-            println!(
-                "{:>10} {:>12} {:>16} {:>16}",
-                "components", "compactness", "generalization", "specificity"
-            );
-            for i in 0..c.components.len() {
-                println!(
-                    "{:>10} {:>12.4} {:>10.3} ±{:>5.3} {:>10.3} ±{:>5.3}",
-                    c.components[i],
-                    c.compactness[i],
-                    c.generalization[i].mean,
-                    c.generalization[i].sd,
-                    c.specificity[i].mean,
-                    c.specificity[i].sd
-                );
-            }
+            print(c.lines());
             println!(
                 "eval model: {} shapes, distances on {} vertices (mm); wrote {}/metrics.{{csv,json,png}}",
                 c.shapes,

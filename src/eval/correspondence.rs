@@ -192,3 +192,25 @@ mod tests {
         assert_eq!(b[0].label(), "0-8 mm");
     }
 }
+
+impl CorrespondenceEval {
+    /// The per-target table and the border-band breakdown as `eval correspondence` prints them.
+    pub fn lines(&self) -> Vec<String> {
+        let row = |name: &str, s: &crate::stats::ErrorStats| {
+            format!(
+                "{:<24} {:>8} {:>10.3} {:>10.3} {:>10.3} {:>10.3}",
+                name, s.n, s.mean, s.median, s.p95, s.max
+            )
+        };
+        let mut out = vec![format!(
+            "{:<24} {:>8} {:>10} {:>10} {:>10} {:>10}",
+            "target", "vertices", "mean (mm)", "median", "p95", "max"
+        )];
+        out.extend(self.targets.iter().map(|t| row(&t.name, &t.stats)));
+        out.push(row("overall", &self.overall));
+        out.push(String::new());
+        out.push("by distance from the reference's border (all targets):".into());
+        out.extend(self.overall_bands.iter().map(|b| row(&b.label(), &b.stats)));
+        out
+    }
+}

@@ -171,3 +171,35 @@ pub fn landmarks(a: &LandmarkArgs) -> Result<LandmarkEval> {
     write_json(&out, &eval)?;
     Ok(eval)
 }
+
+impl LandmarkEval {
+    /// The per-target and per-region tables as `eval landmarks` prints them.
+    pub fn lines(&self) -> Vec<String> {
+        let mut out = vec![format!(
+            "{:<24} {:>4} {:>10} {:>10}",
+            "target", "n", "mean (mm)", "max (mm)"
+        )];
+        for t in &self.targets {
+            out.push(format!(
+                "{:<24} {:>4} {:>10.3} {:>10.3}",
+                t.name, t.n, t.mean, t.max
+            ));
+        }
+        out.push(String::new());
+        out.push(format!(
+            "{:<12} {:>5} {:>10} {:>10}",
+            "region", "n", "mean (mm)", "std (mm)"
+        ));
+        for r in &self.regions {
+            out.push(format!(
+                "{:<12} {:>5} {:>10.3} {:>10.3}",
+                r.region, r.stats.n, r.stats.mean, r.stats.std
+            ));
+        }
+        out.push(format!(
+            "{:<12} {:>5} {:>10.3} {:>10.3}",
+            "all", self.all.n, self.all.mean, self.all.std
+        ));
+        out
+    }
+}

@@ -342,3 +342,58 @@ pub fn mean_residual(mean: &[f64], obs: &[Observation]) -> f64 {
         .sum::<f64>()
         / obs.len() as f64
 }
+
+/// What `condition_files` did.
+pub struct FileOutcome {
+    pub landmarks: usize,
+    pub rank_before: usize,
+    pub rank_after: usize,
+    /// Mean distance of the posterior mean's landmarks to their targets (mm).
+    pub mean_residual: f64,
+    /// Doubts about the inputs (implausible face sizes or residuals), each naming its file.
+    pub warnings: Vec<String>,
+}
+
+/// `facemorph posterior`: the model at `model` conditioned on its reference landmarks
+/// (`landmarks`) being observed at `targets` (noise variance `noise` mm² where the targets give
+/// none), written to `output` as a statismo file.
+pub fn condition_files(
+    model: &std::path::Path,
+    landmarks: &std::path::Path,
+    targets: &std::path::Path,
+    noise: f64,
+    output: &std::path::Path,
+) -> Result<FileOutcome> {
+    use crate::landmarks::size::check_face_size;
+    if !(noise.is_finite() && noise > 0.0) {
+        crate::bail!("--noise must be a positive variance in mm², got {noise}");
+    }
+    let (gp, mut info) = super::file::read_gp(model)?;
+    let r = crate::landmarks::read_3d(landmarks)?;
+    crate::landmarks::check_on_mesh(landmarks, &r, &gp.reference, 5.0)?;
+    let t = crate::landmarks::read_3d(targets)?;
+    let mut warnings = vec![];
+    if let Err(w) = check_face_size(Some(&gp.reference), Some(&r)) {
+        warnings.push(format!("{}: {w}", model.display()));
+    }
+    if let Err(w) = check_face_size(None, Some(&t)) {
+        warnings.push(format!("{}: {w}", targets.display()));
+    }
+    let obs = landmark_observations(&gp, &r, &t, noise, targets)?;
+    if let Err(w) = check_residuals(&gp, &t, &obs) {
+        warnings.push(format!("{}: {w}", targets.display()));
+    }
+    let post = gp.posterior(&obs)?;
+    info.builder_name = format!("facemorph {} posterior", env!("CARGO_PKG_VERSION"));
+    info.parameters
+        .push(("posterior_targets".into(), targets.display().to_string()));
+    let outcome = FileOutcome {
+        landmarks: obs.len(),
+        rank_before: gp.rank(),
+        rank_after: post.rank(),
+        mean_residual: mean_residual(&post.mean, &obs),
+        warnings,
+    };
+    super::file::write_gp(output, post, info)?;
+    Ok(outcome)
+}

@@ -23,7 +23,7 @@ use crate::mesh::TriangleMesh;
 use crate::similarity::{apply, rigid};
 use crate::statismo::ModelInfo;
 use serde::Serialize;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// The options of `facemorph build-model`.
@@ -109,6 +109,81 @@ pub struct Report {
     /// Why `auto` fell back to the prior.
     pub color_fallback: Option<String>,
     pub seconds: f64,
+}
+
+impl Report {
+    /// What the user should hear about on stderr: failed registrations left out, scans that gave
+    /// no colour (searched within `color_distance` mm).
+    pub fn warnings(&self, color_distance: f64) -> Vec<String> {
+        let mut out: Vec<String> = self
+            .skipped
+            .iter()
+            .map(|s| format!("{s}: its registration failed; left out"))
+            .collect();
+        if self.color.is_some() {
+            out.extend(
+                self.color_scans
+                    .iter()
+                    .filter_map(|s| s.note(color_distance)),
+            );
+        }
+        out
+    }
+
+    /// The summary `build-model` prints for `model`, written to `output`.
+    pub fn lines(&self, model: &Momo, output: &Path) -> Vec<String> {
+        let mut out = vec![format!(
+            "build-model: {} registrations ({} neutral, {} expression pairs), aligned by {:?} in {} rounds",
+            self.registrations,
+            self.neutral,
+            self.expressions,
+            self.alignment.alignment,
+            self.alignment.rounds
+        )];
+        let s = &self.shape;
+        out.push(format!(
+            "  shape: rank {} of {}, {:.2}% of the variance, noise variance {:.3e} mm²",
+            s.kept,
+            s.eigenvalues.len(),
+            100.0 * s.captured,
+            s.noise_variance
+        ));
+        if let Some(e) = &self.expression {
+            out.push(format!(
+                "  expression: rank {} of {}, {:.2}% of the variance",
+                e.kept,
+                e.eigenvalues.len(),
+                100.0 * e.captured
+            ));
+        }
+        if let Some(c) = &self.color {
+            out.push(format!(
+                "  colour from scans: {} of {} neutral faces' scans, {:.1}% of their vertices' \
+                 colours missing, {} vertices seen by no scan",
+                c.samples,
+                self.color_scans.len(),
+                100.0 * c.missing,
+                c.unobserved
+            ));
+        }
+        out.push(match &model.color {
+            Some(c) => format!(
+                "  colour: rank {} ({}{})",
+                c.rank(),
+                model.color_source().map_or("?".into(), |s| s.to_string()),
+                self.color_fallback
+                    .as_ref()
+                    .map_or(String::new(), |why| format!(": {why}"))
+            ),
+            None => "  colour: none".into(),
+        });
+        out.push(format!(
+            "build-model: wrote {} in {:.1} s",
+            output.display(),
+            self.seconds
+        ));
+        out
+    }
 }
 
 /// What the build tells as it goes.

@@ -282,6 +282,26 @@ pub fn evaluate(
 }
 
 impl Curves {
+    /// The curves as a table (`eval model`).
+    pub fn lines(&self) -> Vec<String> {
+        let mut out = vec![format!(
+            "{:>10} {:>12} {:>16} {:>16}",
+            "components", "compactness", "generalization", "specificity"
+        )];
+        for i in 0..self.components.len() {
+            out.push(format!(
+                "{:>10} {:>12.4} {:>10.3} ±{:>5.3} {:>10.3} ±{:>5.3}",
+                self.components[i],
+                self.compactness[i],
+                self.generalization[i].mean,
+                self.generalization[i].sd,
+                self.specificity[i].mean,
+                self.specificity[i].sd
+            ));
+        }
+        out
+    }
+
     /// `dir/metrics.csv`, `metrics.json` and `metrics.png`.
     pub fn write(&self, dir: &Path) -> Result<()> {
         std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, e))?;
