@@ -176,23 +176,6 @@ pub fn correspondence(registrations_dir: &Path, truth: &Path) -> Result<Correspo
     Ok(eval)
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn bands_split_the_errors_by_border_distance() {
-        let d = [0.0, 7.9, 8.0, 20.0, 30.0, f64::INFINITY];
-        let e = [1.0, 3.0, 5.0, 7.0, 9.0, 11.0];
-        let b = border_bands(&d, &e);
-        let means: Vec<f64> = b.iter().map(|b| b.stats.mean).collect();
-        assert_eq!(means, [2.0, 5.0, 7.0, 10.0]);
-        assert_eq!(b.iter().map(|b| b.stats.n).sum::<usize>(), 6);
-        assert_eq!(b[3].label(), ">30 mm");
-        assert_eq!(b[0].label(), "0-8 mm");
-    }
-}
-
 impl CorrespondenceEval {
     /// The per-target table and the border-band breakdown as `eval correspondence` prints them.
     pub fn lines(&self) -> Vec<String> {
@@ -212,5 +195,22 @@ impl CorrespondenceEval {
         out.push("by distance from the reference's border (all targets):".into());
         out.extend(self.overall_bands.iter().map(|b| row(&b.label(), &b.stats)));
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bands_split_the_errors_by_border_distance() {
+        let d = [0.0, 7.9, 8.0, 20.0, 30.0, f64::INFINITY];
+        let e = [1.0, 3.0, 5.0, 7.0, 9.0, 11.0];
+        let b = border_bands(&d, &e);
+        let means: Vec<f64> = b.iter().map(|b| b.stats.mean).collect();
+        assert_eq!(means, [2.0, 5.0, 7.0, 10.0]);
+        assert_eq!(b.iter().map(|b| b.stats.n).sum::<usize>(), 6);
+        assert_eq!(b[3].label(), ">30 mm");
+        assert_eq!(b[0].label(), "0-8 mm");
     }
 }
