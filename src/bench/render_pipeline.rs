@@ -19,11 +19,10 @@
 use crate::error::{Error, Result};
 use crate::gpu::{self, Binding, Context};
 use crate::render::device::{
-    bind_layout as bind, grid, source, Part, BLOCK, DELTA, INSTANCE, NORMALS, REDUCE, SHADE, STRIP,
+    bind_layout as bind, grid, source, Part, Resident, DELTA, INSTANCE, NORMALS, REDUCE, SHADE,
     TRANSFORM,
 };
 use crate::render::engine::{as_f32, Evaluation, Keys, Renderer, Timings};
-use crate::render::instance::Adjacency;
 use crate::render::likelihood::{PixelModel, Target};
 use crate::render::morphable::Morphable;
 use crate::render::scene::{Scene, View};
@@ -117,63 +116,31 @@ impl PipelineRenderer {
             ctx.pipeline(&source(DELTA), &[U, R, R, W])?,
         ];
         let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let m = &morphable;
-        let n = m.vertex_count();
-        let positions = Part::new(ctx, &compute[0], &compute[5], &m.positions)?;
-        let colors = Part::new(ctx, &compute[0], &compute[5], &m.colors)?;
-        let none = wgpu::BufferUsages::empty();
-        let tris = ctx.buffer_init(
-            bytemuck::cast_slice(&m.triangles),
-            wgpu::BufferUsages::STORAGE | none,
-        );
-        let adj = Adjacency::new(&m.triangles, n);
-        let offsets = ctx.buffer_init(
-            bytemuck::cast_slice(&adj.offsets),
-            wgpu::BufferUsages::STORAGE | none,
-        );
-        let around = ctx.buffer_init(
-            bytemuck::cast_slice(&adj.triangles),
-            wgpu::BufferUsages::STORAGE | none,
-        );
-        let vec4s = |count: usize| ctx.buffer((16 * count) as u64, wgpu::BufferUsages::STORAGE);
-        let normals = vec4s(n);
-        let screen = vec4s(n);
-        let eye_normals = vec4s(n);
+        let Resident {
+            positions,
+            colors,
+            tris,
+            offsets,
+            around,
+            normals,
+            screen,
+            eye_normals,
+            photo,
+            terms,
+            partials,
+            staging,
+            count,
+            view,
+            tiles,
+            blocks,
+        } = Resident::new(ctx, &compute[0], &compute[5], &morphable, &target)?;
+        let n = morphable.vertex_count();
         let pixels = target.pixels();
         let ids = ctx.buffer(
             (4 * pixels) as u64,
             wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
         );
         let rendered = ctx.buffer((16 * pixels) as u64, wgpu::BufferUsages::STORAGE);
-        let photo: Vec<[f32; 4]> = target
-            .colors
-            .iter()
-            .zip(&target.background)
-            .map(|(c, &b)| [c[0], c[1], c[2], b])
-            .collect();
-        let photo = ctx.buffer_init(
-            bytemuck::cast_slice(&photo),
-            wgpu::BufferUsages::STORAGE | none,
-        );
-        let strips = pixels.div_ceil(STRIP);
-        let tiles = grid(ctx, strips, 64);
-        let blocks = strips.div_ceil(BLOCK);
-        let terms = ctx.buffer((8 * strips) as u64, wgpu::BufferUsages::STORAGE);
-        let count = ctx.uniform(&[strips as u32, 0, 0, 0]);
-        let partials = ctx.buffer(
-            (8 * blocks) as u64,
-            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-        );
-        let staging = ctx.buffer(
-            (8 * blocks) as u64,
-            wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-        );
-        let view = ctx.device.create_buffer(&wgpu::BufferDescriptor {
-            label: None,
-            size: std::mem::size_of::<View>() as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
         let texture = |format: wgpu::TextureFormat, usage: wgpu::TextureUsages| {
             ctx.device.create_texture(&wgpu::TextureDescriptor {
                 label: None,

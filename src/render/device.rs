@@ -64,6 +64,83 @@ pub(crate) struct Part {
     groups_dim4: u32,
 }
 
+/// What stays on the device for a model and a photo, whatever rasterizes it: the two bases
+/// (`Part`s), the triangles and their vertex adjacency, per-vertex normals and screen positions,
+/// the photo with its background density, the likelihood's terms and partial sums, the view.
+/// The compute renderer and the render-pipeline baseline share it.
+pub(crate) struct Resident {
+    pub positions: Part,
+    pub colors: Part,
+    pub tris: wgpu::Buffer,
+    pub offsets: wgpu::Buffer,
+    pub around: wgpu::Buffer,
+    pub normals: wgpu::Buffer,
+    pub screen: wgpu::Buffer,
+    pub eye_normals: wgpu::Buffer,
+    pub photo: wgpu::Buffer,
+    pub terms: wgpu::Buffer,
+    pub partials: wgpu::Buffer,
+    pub staging: wgpu::Buffer,
+    pub count: wgpu::Buffer,
+    pub view: wgpu::Buffer,
+    pub tiles: [u32; 3],
+    pub blocks: usize,
+}
+
+impl Resident {
+    pub fn new(
+        ctx: &Context,
+        instance: &wgpu::ComputePipeline,
+        delta: &wgpu::ComputePipeline,
+        m: &Morphable,
+        target: &Target,
+    ) -> Result<Resident> {
+        let n = m.vertex_count();
+        let positions = Part::new(ctx, instance, delta, &m.positions)?;
+        let colors = Part::new(ctx, instance, delta, &m.colors)?;
+        let storage = wgpu::BufferUsages::STORAGE;
+        let tris = ctx.buffer_init(bytemuck::cast_slice(&m.triangles), storage);
+        let adj = Adjacency::new(&m.triangles, n);
+        let offsets = ctx.buffer_init(bytemuck::cast_slice(&adj.offsets), storage);
+        let around = ctx.buffer_init(bytemuck::cast_slice(&adj.triangles), storage);
+        let vec4s = |count: usize| ctx.buffer((16 * count) as u64, storage);
+        let photo: Vec<[f32; 4]> = target
+            .colors
+            .iter()
+            .zip(&target.background)
+            .map(|(c, &b)| [c[0], c[1], c[2], b])
+            .collect();
+        let strips = target.pixels().div_ceil(STRIP);
+        let blocks = strips.div_ceil(BLOCK);
+        Ok(Resident {
+            positions,
+            colors,
+            tris,
+            offsets,
+            around,
+            normals: vec4s(n),
+            screen: vec4s(n),
+            eye_normals: vec4s(n),
+            photo: ctx.buffer_init(bytemuck::cast_slice(&photo), storage),
+            terms: ctx.buffer((8 * strips) as u64, storage),
+            partials: ctx.buffer((8 * blocks) as u64, storage | wgpu::BufferUsages::COPY_SRC),
+            staging: ctx.buffer(
+                (8 * blocks) as u64,
+                wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            ),
+            count: ctx.uniform(&[strips as u32, 0, 0, 0]),
+            view: ctx.device.create_buffer(&wgpu::BufferDescriptor {
+                label: None,
+                size: std::mem::size_of::<View>() as u64,
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            }),
+            tiles: grid(ctx, strips, 64),
+            blocks,
+        })
+    }
+}
+
 pub struct GpuRenderer {
     ctx: &'static Context,
     pub morphable: Arc<Morphable>,
@@ -263,28 +340,25 @@ impl GpuRenderer {
             ctx.pipeline(REDUCE, &[U, R, W])?,
             ctx.pipeline(&source(DELTA), &[U, R, R, W])?,
         ];
-        let m = &morphable;
-        let n = m.vertex_count();
-        let positions = Part::new(ctx, &pipelines[0], &pipelines[7], &m.positions)?;
-        let colors = Part::new(ctx, &pipelines[0], &pipelines[7], &m.colors)?;
-        let none = wgpu::BufferUsages::empty();
-        let tris = ctx.buffer_init(
-            bytemuck::cast_slice(&m.triangles),
-            wgpu::BufferUsages::STORAGE | none,
-        );
-        let adj = Adjacency::new(&m.triangles, n);
-        let offsets = ctx.buffer_init(
-            bytemuck::cast_slice(&adj.offsets),
-            wgpu::BufferUsages::STORAGE | none,
-        );
-        let around = ctx.buffer_init(
-            bytemuck::cast_slice(&adj.triangles),
-            wgpu::BufferUsages::STORAGE | none,
-        );
-        let vec4s = |count: usize| ctx.buffer((16 * count) as u64, wgpu::BufferUsages::STORAGE);
-        let normals = vec4s(n);
-        let screen = vec4s(n);
-        let eye_normals = vec4s(n);
+        let Resident {
+            positions,
+            colors,
+            tris,
+            offsets,
+            around,
+            normals,
+            screen,
+            eye_normals,
+            photo,
+            terms,
+            partials,
+            staging,
+            count,
+            view,
+            tiles,
+            blocks,
+        } = Resident::new(ctx, &pipelines[0], &pipelines[7], &morphable, &target)?;
+        let (m, n) = (&morphable, morphable.vertex_count());
         let pixels = target.pixels();
         let clearable = wgpu::BufferUsages::STORAGE
             | wgpu::BufferUsages::COPY_DST
@@ -295,35 +369,6 @@ impl GpuRenderer {
             (16 * pixels) as u64,
             wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
         );
-        let photo: Vec<[f32; 4]> = target
-            .colors
-            .iter()
-            .zip(&target.background)
-            .map(|(c, &b)| [c[0], c[1], c[2], b])
-            .collect();
-        let photo = ctx.buffer_init(
-            bytemuck::cast_slice(&photo),
-            wgpu::BufferUsages::STORAGE | none,
-        );
-        let strips = pixels.div_ceil(STRIP);
-        let tiles = grid(ctx, strips, 64);
-        let blocks = strips.div_ceil(BLOCK);
-        let terms = ctx.buffer((8 * strips) as u64, wgpu::BufferUsages::STORAGE);
-        let partials = ctx.buffer(
-            (8 * blocks) as u64,
-            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-        );
-        let staging = ctx.buffer(
-            (8 * blocks) as u64,
-            wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-        );
-        let count = ctx.uniform(&[strips as u32, 0, 0, 0]);
-        let view = ctx.device.create_buffer(&wgpu::BufferDescriptor {
-            label: None,
-            size: std::mem::size_of::<View>() as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
         let groups = [
             bind(
                 ctx,
