@@ -284,7 +284,20 @@ fn bad_inputs_get_one_line_naming_the_file() {
     let t = truth(0.0);
     let d = t.dir.path();
     let out = d.join("bad");
-    let check = |args: Vec<&str>, file: &str, what: &str| {
+    let o = out.to_str().unwrap();
+    // `fit` with [model, image, landmarks] must fail with one line naming `file` and `what`.
+    let check = |[model, image, landmarks]: [&str; 3], file: &str, what: &str| {
+        let args = [
+            "fit",
+            "--model",
+            model,
+            "--image",
+            image,
+            "--landmarks",
+            landmarks,
+            "-o",
+            o,
+        ];
         let o = facemorph(&args);
         assert!(!o.status.success(), "{args:?} succeeded");
         let err = String::from_utf8_lossy(&o.stderr).to_string();
@@ -302,25 +315,10 @@ fn bad_inputs_get_one_line_naming_the_file() {
     let model = t.model.to_str().unwrap();
     let lms = t.landmarks.to_str().unwrap();
     let photo = t.photo.to_str().unwrap();
-    let o = out.to_str().unwrap();
     // Not an image.
     let fake = d.join("fake.png");
     std::fs::write(&fake, "not a png").unwrap();
-    check(
-        vec![
-            "fit",
-            "--model",
-            model,
-            "--image",
-            fake.to_str().unwrap(),
-            "--landmarks",
-            lms,
-            "-o",
-            o,
-        ],
-        "fake.png",
-        "image",
-    );
+    check([model, fake.to_str().unwrap(), lms], "fake.png", "image");
     // Landmarks outside the image.
     let outside = d.join("outside.tlms");
     std::fs::write(
@@ -331,17 +329,7 @@ fn bad_inputs_get_one_line_naming_the_file() {
     )
     .unwrap();
     check(
-        vec![
-            "fit",
-            "--model",
-            model,
-            "--image",
-            photo,
-            "--landmarks",
-            outside.to_str().unwrap(),
-            "-o",
-            o,
-        ],
+        [model, photo, outside.to_str().unwrap()],
         "outside.tlms",
         "outside",
     );
@@ -355,17 +343,7 @@ fn bad_inputs_get_one_line_naming_the_file() {
         .collect();
     std::fs::write(&few, lines.join("\n")).unwrap();
     check(
-        vec![
-            "fit",
-            "--model",
-            model,
-            "--image",
-            photo,
-            "--landmarks",
-            few.to_str().unwrap(),
-            "-o",
-            o,
-        ],
+        [model, photo, few.to_str().unwrap()],
         "few.tlms",
         "at least 5",
     );
@@ -373,17 +351,7 @@ fn bad_inputs_get_one_line_naming_the_file() {
     let three = d.join("three.tlms");
     std::fs::write(&three, "0 1 1 2 3\n1 1 4 5 6\n").unwrap();
     check(
-        vec![
-            "fit",
-            "--model",
-            model,
-            "--image",
-            photo,
-            "--landmarks",
-            three.to_str().unwrap(),
-            "-o",
-            o,
-        ],
+        [model, photo, three.to_str().unwrap()],
         "three.tlms",
         "coordinates",
     );
@@ -419,21 +387,7 @@ fn bad_inputs_get_one_line_naming_the_file() {
         "{err}"
     );
     // Not a model.
-    check(
-        vec![
-            "fit",
-            "--model",
-            photo,
-            "--image",
-            photo,
-            "--landmarks",
-            lms,
-            "-o",
-            o,
-        ],
-        "face.png",
-        "",
-    );
+    check([photo, photo, lms], "face.png", "");
     assert!(!out.exists(), "a failed fit left {out:?}");
 }
 
