@@ -140,11 +140,11 @@ pub fn renderer<'a>(
     })
 }
 
-/// Inverse of the colour transform (it is affine in the colour), for the light fit.
+/// Inverse of the colour transform (it is affine in the colour), for the light and colour
+/// fits: solved once per fit, then applied to every pixel. None when the transform is singular.
 fn untransform(
     ct: &crate::render::color_transform::ColorTransform,
-    c: [f64; 3],
-) -> Option<[f64; 3]> {
+) -> Option<impl Fn([f64; 3]) -> [f64; 3]> {
     use crate::render::color_transform::LUMINANCE as L;
     let k = ct.contrast;
     let mut m = [[0.0; 3]; 3];
@@ -153,24 +153,16 @@ fn untransform(
             m[i][j] = ct.gain[i] * ((1.0 - k) * L[j] + if i == j { k } else { 0.0 });
         }
     }
-    let b = [0, 1, 2].map(|i| c[i] - ct.offset[i]);
-    let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
-        - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
-        + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
-    if det.abs() < 1e-9 {
+    let unit = |j: usize| [0, 1, 2].map(|i| if i == j { 1.0 } else { 0.0 });
+    let columns = [0, 1, 2].map(|j| crate::dense::solve(m, unit(j)));
+    let [Some(c0), Some(c1), Some(c2)] = columns else {
         return None;
-    }
-    // Cramer's rule.
-    let col = |j: usize| -> f64 {
-        let mut a = m;
-        for i in 0..3 {
-            a[i][j] = b[i];
-        }
-        a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
-            - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
-            + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])
     };
-    Some([col(0) / det, col(1) / det, col(2) / det])
+    let offset = ct.offset;
+    Some(move |c: [f64; 3]| {
+        let d = [0, 1, 2].map(|i| c[i] - offset[i]);
+        [0, 1, 2].map(|i| c0[i] * d[0] + c1[i] * d[1] + c2[i] * d[2])
+    })
 }
 
 /// The least-squares light for the face at `p`, from a quarter-resolution rendering.
@@ -234,14 +226,14 @@ impl LightFit {
     pub fn fit(&mut self, p: &Parameters) -> Option<ShLight> {
         let b = self.buffers(p);
         let target = self.renderer.target.clone();
+        let inverse = untransform(&p.scene.color_transform);
         let samples: Vec<_> = b
             .pixels
             .iter()
             .enumerate()
             .filter_map(|(i, px)| {
                 let px = px.as_ref()?;
-                let o = target.colors[i].map(|v| v as f64);
-                let o = untransform(&p.scene.color_transform, o)?;
+                let o = inverse.as_ref()?(target.colors[i].map(|v| v as f64));
                 Some((px.albedo.map(|v| v as f64), px.normal.map(|v| v as f64), o))
             })
             .collect();
@@ -264,6 +256,7 @@ impl LightFit {
         let step = 2usize;
         let cell = (self.factor as usize * step) as f64;
         let weight = cell * cell / (sigma * sigma);
+        let inverse = untransform(&p.scene.color_transform);
         let mut ata = faer::Mat::<f64>::zeros(k, k);
         let mut atb = vec![0.0; k];
         let mut row = vec![0.0; k];
@@ -272,7 +265,9 @@ impl LightFit {
             if !(i % w).is_multiple_of(step) || !(i / w).is_multiple_of(step) {
                 continue;
             }
-            let Some(o) = untransform(&p.scene.color_transform, target.colors[i].map(|v| v as f64))
+            let Some(o) = inverse
+                .as_ref()
+                .map(|f| f(target.colors[i].map(|v| v as f64)))
             else {
                 continue;
             };
@@ -521,4 +516,31 @@ fn error_px(post: &Posterior, p: &Parameters, crop: &Crop, points: &[[f64; 2]]) 
         })
         .sum();
     d / points.len() as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::color_transform::ColorTransform;
+
+    #[test]
+    fn untransform_inverts_the_colour_transform() {
+        let ct = ColorTransform {
+            gain: [1.1, 0.9, 1.05],
+            contrast: 0.7,
+            offset: [0.02, -0.03, 0.01],
+        };
+        let inverse = untransform(&ct).unwrap();
+        for c in [[0.2, 0.5, 0.7], [0.9, 0.1, 0.4]] {
+            let back = inverse(ct.apply(c));
+            for k in 0..3 {
+                assert!((back[k] - c[k]).abs() < 1e-12, "{back:?} vs {c:?}");
+            }
+        }
+        let flat = ColorTransform {
+            gain: [0.0, 1.0, 1.0],
+            ..Default::default()
+        };
+        assert!(untransform(&flat).is_none());
+    }
 }
