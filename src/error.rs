@@ -132,12 +132,26 @@ impl Error {
     }
 }
 
+/// `s` with control characters escaped (`\n` as two characters): an error is one line even
+/// when it quotes a name from a file that holds a line break.
+fn one_line(f: &mut fmt::Formatter<'_>, s: &str) -> fmt::Result {
+    for c in s.chars() {
+        if c.is_control() {
+            write!(f, "{}", c.escape_default())?;
+        } else {
+            write!(f, "{c}")?;
+        }
+    }
+    Ok(())
+}
+
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match &self.path {
-            Some(p) => write!(f, "{}: {}", p.display(), self.message),
-            None => f.write_str(&self.message),
+        if let Some(p) = &self.path {
+            one_line(f, &p.display().to_string())?;
+            f.write_str(": ")?;
         }
+        one_line(f, &self.message)
     }
 }
 
@@ -158,6 +172,12 @@ macro_rules! bail {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_quoted_line_break_stays_on_the_line() {
+        let e = Error::file(Path::new("a\nb.toml"), "unknown region '\nner_face'");
+        assert_eq!(e.to_string(), "a\\nb.toml: unknown region '\\nner_face'");
+    }
 
     #[test]
     fn kinds_follow_the_problem_and_messages_stay_one_line() {
