@@ -1,6 +1,6 @@
 // Per pixel of a 16 × 16 tile: perspective-correct normal and albedo, Lambertian SH shading, the
 // colour transform, and the pixel's likelihood term (foreground Gaussian against the photo, minus
-// the background density it replaces; with occlusion, never below 0) and 1 go to `terms` (0, 0
+// the background density it replaces; with an occlusion prior ρ, never below ln ρ) and 1 go to `terms` (0, 0
 // off the face) summed over strips of pixels, which `reduce.wgsl` sums further. CPU twin: render::shade.
 @group(0) @binding(0) var<uniform> view: View;
 @group(0) @binding(1) var<storage, read> screen: array<vec4<f32>>;
@@ -80,8 +80,8 @@ fn term(x: u32, y: u32) -> f32 {
     let d = col - obs.xyz;
     let fg = view.likelihood.x - (d.x * d.x + d.y * d.y + d.z * d.z) * view.likelihood.y;
     let bg = obs.w;
-    if (view.likelihood.z != 0.0) {
-        return max(fg, bg) - bg;
+    if (view.likelihood.w != 0.0) {
+        return max(fg, bg + view.likelihood.z) - bg;
     }
     return fg - bg;
 }

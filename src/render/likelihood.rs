@@ -1,9 +1,13 @@
 //! The image likelihood of analysis by synthesis (scalismo-faces' independent-pixel evaluator):
 //! a pixel the face covers is Gaussian around the rendered colour (σ = 0.043 per channel, colours
 //! in [0, 1]); every other pixel is explained by the photo's own colour histogram (25 bins per
-//! channel, a density on the colour cube). With occlusion on (the default), a face pixel whose
-//! colour the histogram explains better than the face counts as background too — hair, a hand,
-//! glasses — so an occluder costs a bounded amount instead of pulling the face away.
+//! channel, a density on the colour cube). A face pixel may be hidden by hair, a hand or glasses
+//! (prior probability ρ, `occlusion`): its density is the mixture (1 − ρ)·N + ρ·histogram, taken
+//! as the larger of the two parts, so an occluder costs at most −ln ρ per pixel instead of
+//! pulling the face away. scalismo-faces' collective likelihood counts such a pixel as background
+//! at no cost at all (ρ → 1 in the max), which makes covering more pixels never worse than not:
+//! the silhouette then grows over whatever background the face can half explain (measured on
+//! `bench fit`: with it the image fit loses to the landmarks-only fit on the whole mask).
 //!
 //! Summing over all pixels, ℓ = Σ_all ℓ_bg + Σ_face (ℓ_face − ℓ_bg): the first sum is fixed for a
 //! photo, so an evaluation only visits face pixels and adds the constant.
@@ -17,14 +21,22 @@ pub const BINS: usize = 25;
 pub struct PixelModel {
     /// Per-channel standard deviation of the foreground Gaussian (colours in [0, 1]).
     pub sigma: f64,
-    pub occlusion: bool,
+    /// Prior probability that a face pixel is occluded (0: every face pixel is face).
+    pub occlusion: f64,
 }
+
+/// The default occlusion prior: none. On `bench fit` (10 faces, no occluders) any ρ > 0 left the
+/// image fit's shape error at or above the landmark fit's (ρ = 0.01: −0.04 ± 0.03 mm on 4 faces,
+/// ρ = 1e-4: −0.15 ± 0.31, ρ = 0: −0.40 ± 0.18), and on the astronaut photo (hair over the
+/// forehead) ρ = 0 keeps the landmarks within 4.2 % of the inter-ocular distance. Give ρ for
+/// photos with hands, glasses or hair over the face.
+pub const OCCLUSION: f64 = 0.0;
 
 impl Default for PixelModel {
     fn default() -> Self {
         PixelModel {
             sigma: 0.043,
-            occlusion: true,
+            occlusion: OCCLUSION,
         }
     }
 }
@@ -42,12 +54,26 @@ impl PixelModel {
         self.foreground_constant() - d2 / (2.0 * self.sigma * self.sigma)
     }
 
-    /// What a face pixel adds to ℓ beyond the background it replaces.
+    /// What a face pixel adds to ℓ beyond the background it replaces: ln of the larger part of
+    /// (1 − ρ)·N + ρ·histogram, minus ln histogram.
     pub fn face_term(&self, foreground: f64, background: f64) -> f64 {
-        if self.occlusion {
-            foreground.max(background) - background
+        if self.occlusion > 0.0 {
+            (foreground + (1.0 - self.occlusion).ln()).max(background + self.occlusion.ln())
+                - background
         } else {
             foreground - background
+        }
+    }
+
+    /// A one-line error for a ρ outside [0, 1).
+    pub fn check(&self) -> Result<(), String> {
+        if (0.0..1.0).contains(&self.occlusion) {
+            Ok(())
+        } else {
+            Err(format!(
+                "the occlusion prior (--occlusion) is a probability in [0, 1), not {}",
+                self.occlusion
+            ))
         }
     }
 }
@@ -142,16 +168,42 @@ mod tests {
 
     #[test]
     fn occlusion_bounds_what_a_bad_face_pixel_costs() {
-        let m = PixelModel::default();
+        let m = PixelModel {
+            occlusion: 0.01,
+            ..Default::default()
+        };
         let bg = 2.0;
         let far = m.foreground([1.0, 0.0, 0.0], [0.0, 1.0, 0.0]);
-        assert_eq!(m.face_term(far, bg), 0.0);
+        assert!((m.face_term(far, bg) - m.occlusion.ln()).abs() < 1e-12);
         let near = m.foreground([0.5; 3], [0.5; 3]);
-        assert!((m.face_term(near, bg) - (near - bg)).abs() < 1e-12);
+        let want = near + (1.0 - m.occlusion).ln() - bg;
+        assert!((m.face_term(near, bg) - want).abs() < 1e-12);
+        // The max is within ln 2 of the mixture's exact ln.
+        for fg in [
+            -5.0,
+            1.0,
+            2.0 + (m.occlusion / (1.0 - m.occlusion)).ln(),
+            4.0,
+        ] {
+            let exact = ((1.0 - m.occlusion) * f64::exp(fg) + m.occlusion * f64::exp(bg)).ln() - bg;
+            let t = m.face_term(fg, bg);
+            assert!(
+                t <= exact && exact - t <= 2f64.ln() + 1e-12,
+                "{fg}: {t} vs {exact}"
+            );
+        }
         let strict = PixelModel {
-            occlusion: false,
+            occlusion: 0.0,
             ..m
         };
+        assert_eq!(strict, PixelModel::default());
         assert!(strict.face_term(far, bg) < -100.0);
+        assert!(PixelModel {
+            occlusion: 1.0,
+            ..m
+        }
+        .check()
+        .is_err());
+        assert!(m.check().is_ok());
     }
 }

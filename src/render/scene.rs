@@ -45,8 +45,8 @@ pub struct View {
     pub gain_contrast: [f32; 4],
     /// Colour transform offset (rgb); 1 in w asks the device to keep the rendered colours.
     pub offset: [f32; 4],
-    /// Foreground: −3/2·ln(2πσ²), 1/(2σ²); occlusion (1 = a face pixel the background explains
-    /// better counts as background); unused.
+    /// Foreground: −3/2·ln(2πσ²) + ln(1 − ρ), 1/(2σ²); occlusion: ln ρ, 1 if ρ > 0 (a face
+    /// pixel's term is then max(foreground, background + ln ρ) − background).
     pub likelihood: [f32; 4],
 }
 
@@ -102,12 +102,16 @@ impl View {
                 ct.offset[2] as f32,
                 0.0,
             ],
-            likelihood: [
-                pixel.foreground_constant() as f32,
-                (0.5 / (pixel.sigma * pixel.sigma)) as f32,
-                if pixel.occlusion { 1.0 } else { 0.0 },
-                0.0,
-            ],
+            likelihood: {
+                let rho = pixel.occlusion;
+                let on = rho > 0.0;
+                [
+                    (pixel.foreground_constant() + if on { (1.0 - rho).ln() } else { 0.0 }) as f32,
+                    (0.5 / (pixel.sigma * pixel.sigma)) as f32,
+                    if on { rho.ln() as f32 } else { 0.0 },
+                    if on { 1.0 } else { 0.0 },
+                ]
+            },
         }
     }
 

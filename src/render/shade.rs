@@ -95,8 +95,8 @@ pub fn shade_pixel(
 pub fn face_term(view: &View, color: [f32; 3], observed: [f32; 3], background: f32) -> f32 {
     let d = [0, 1, 2].map(|ch| color[ch] - observed[ch]);
     let fg = view.likelihood[0] - (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) * view.likelihood[1];
-    if view.likelihood[2] != 0.0 {
-        fg.max(background) - background
+    if view.likelihood[3] != 0.0 {
+        fg.max(background + view.likelihood[2]) - background
     } else {
         fg - background
     }
