@@ -145,6 +145,26 @@ fn device_matches_its_cpu_twin() {
             100.0 * frac
         );
     }
+    // The occlusion prior's branch of the shader: same sums, and not those without it.
+    let occluded = PixelModel {
+        occlusion: 0.01,
+        ..Default::default()
+    };
+    let mut gpu_o = GpuRenderer::new(m.clone(), target.clone(), occluded).unwrap();
+    let mut cpu_o = CpuRenderer::new(m.clone(), target.clone(), occluded);
+    for (i, (s, a, c)) in scenes.iter().enumerate() {
+        let fg = gpu_o.evaluate(s, a, c).unwrap().log_likelihood - target.background_sum;
+        let fc = cpu_o.evaluate(s, a, c).unwrap().log_likelihood - target.background_sum;
+        let plain = cpu.evaluate(s, a, c).unwrap().log_likelihood - target.background_sum;
+        assert!(
+            (fg - fc).abs() < 1e-4 * fc.abs(),
+            "scene {i}, ρ = 0.01: GPU {fg} vs CPU {fc}"
+        );
+        assert!(
+            fc > plain,
+            "scene {i}: the occlusion prior changes nothing ({fc} vs {plain})"
+        );
+    }
 }
 
 /// Möller–Trumbore in f64: the nearest hit of the ray from the eye through (px, py).
@@ -395,6 +415,137 @@ fn likelihood_is_maximal_at_the_parameters_that_made_the_photo() {
                 check(&format!("colour {k}"), &truth, &shape, &c);
             }
         }
+    }
+}
+
+/// A change of the scene, position or colour coefficients by a step.
+type Change<'a> = dyn Fn(f64, &mut Scene, &mut Vec<f64>, &mut Vec<f64>) + 'a;
+
+/// The image term's analytic gradient (fixed visibility + flow + silhouette) against central
+/// differences of the exact likelihood away from the optimum: per shape coefficient, on the whole
+/// face (the silhouette dominates) and on a close-up the face fills (shading and flow only); per
+/// colour coefficient and light coefficient (smooth at a fixed visibility).
+#[test]
+fn image_gradient_matches_finite_differences() {
+    let m = Arc::new(common::dome_morphable(120, 6, 4));
+    let (w, h) = (160, 200);
+    let whole = scene(w, h, 0.3);
+    let mut close = whole;
+    close.camera.focal_length *= 3.0;
+    let (shape, color) = (coefficients(6, 1.0), coefficients(4, 1.0));
+    let shifted = |v: &[f64]| -> Vec<f64> {
+        v.iter()
+            .enumerate()
+            .map(|(k, a)| a + if k % 2 == 0 { 0.6 } else { -0.4 })
+            .collect()
+    };
+    let (at, at_color) = (shifted(&shape), shifted(&color));
+    let mut lit = whole.light;
+    lit.coefficients[0][0] += 0.1;
+    lit.coefficients[2][1] -= 0.15;
+    lit.coefficients[4][2] += 0.1;
+    let agree = |name: &str, analytic: &[f64], numeric: &[f64], c: f64, r: std::ops::Range<f64>| {
+        let dot: f64 = analytic.iter().zip(numeric).map(|(a, b)| a * b).sum();
+        let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let cosine = dot / (norm(analytic) * norm(numeric));
+        let ratio = norm(analytic) / norm(numeric);
+        eprintln!("{name}: analytic {analytic:.1?}\n  numeric {numeric:.1?}\n  cosine {cosine:.4} ratio {ratio:.3}");
+        assert!(cosine > c, "{name}: cosine {cosine}");
+        assert!(r.contains(&ratio), "{name}: ratio {ratio}");
+    };
+    for (name, truth) in [("whole face", whole), ("close-up", close)] {
+        let target = Arc::new(Target::new(&photo(&m, &truth, &shape, &color)));
+        let mut cpu = CpuRenderer::new(m.clone(), target, PixelModel::default());
+        let mut s = truth;
+        s.light = lit;
+        let (_, analytic) = cpu.gradient(&s, &at, &at_color).unwrap();
+        let covered = cpu.visibility().unwrap().covered();
+        if name == "close-up" {
+            assert_eq!(covered, (w * h) as usize, "the close-up has a silhouette");
+        }
+        let mut central = |step: f64, change: &Change<'_>| {
+            let mut l = |d: f64| {
+                let (mut s, mut a, mut c) = (s, at.clone(), at_color.clone());
+                change(d, &mut s, &mut a, &mut c);
+                cpu.evaluate(&s, &a, &c).unwrap().log_likelihood
+            };
+            (l(step) - l(-step)) / (2.0 * step)
+        };
+        let numeric: Vec<f64> = (0..at.len())
+            .map(|k| central(0.1, &|d, _, a, _| a[k] += d))
+            .collect();
+        // Without a silhouette the gradient is exact up to the differences' own error; with
+        // one, the edge estimate is within what one-pixel coverage steps allow.
+        let (c, r) = if name == "close-up" {
+            (0.999, 0.98..1.02)
+        } else {
+            (0.97, 0.75..1.33)
+        };
+        agree(
+            &format!("{name}, shape"),
+            &analytic.positions,
+            &numeric,
+            c,
+            r,
+        );
+        let numeric: Vec<f64> = (0..at_color.len())
+            .map(|k| central(0.01, &|d, _, _, c| c[k] += d))
+            .collect();
+        agree(
+            &format!("{name}, colour"),
+            &analytic.colors,
+            &numeric,
+            0.999,
+            0.98..1.02,
+        );
+        let picks = [(0, 0), (1, 1), (2, 1), (3, 2), (4, 2), (6, 0), (8, 1)];
+        let numeric: Vec<f64> = picks
+            .iter()
+            .map(|&(j, ch)| central(0.01, &|d, s, _, _| s.light.coefficients[j][ch] += d))
+            .collect();
+        let light: Vec<f64> = picks.iter().map(|&(j, ch)| analytic.light[j][ch]).collect();
+        agree(
+            &format!("{name}, light"),
+            &light,
+            &numeric,
+            0.999,
+            0.98..1.02,
+        );
+        // Pose: angles (through ∂ℓ/∂R) and translation, moving pixels as shape does.
+        // On the whole face, steps of about a pixel: a face pixel that turns background costs
+        // ~100 without an occlusion prior, so differences over fewer crossings are mostly noise.
+        let (turn, shift) = if name == "close-up" {
+            (0.002, 0.2)
+        } else {
+            (0.01, 1.5)
+        };
+        let mut numeric: Vec<f64> = (0..3)
+            .map(|k| {
+                central(turn, &|d, s, _, _| match k {
+                    0 => s.pose.yaw += d,
+                    1 => s.pose.pitch += d,
+                    _ => s.pose.roll += d,
+                })
+            })
+            .collect();
+        numeric.extend((0..3).map(|k| central(shift, &|d, s, _, _| s.pose.translation[k] += d)));
+        let mut pose: Vec<f64> = s.pose.angle_gradient(&analytic.rotation).to_vec();
+        pose.extend(analytic.translation);
+        // Angles and millimetres on one scale: ℓ per 0.01 rad and per mm.
+        let unit = [0.01, 0.01, 0.01, 1.0, 1.0, 1.0];
+        let scaled = |v: &[f64]| -> Vec<f64> { v.iter().zip(unit).map(|(a, u)| a * u).collect() };
+        let (c, r) = if name == "close-up" {
+            (0.999, 0.98..1.02)
+        } else {
+            (0.97, 0.75..1.33)
+        };
+        agree(
+            &format!("{name}, pose"),
+            &scaled(&pose),
+            &scaled(&numeric),
+            c,
+            r,
+        );
     }
 }
 

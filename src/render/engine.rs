@@ -32,6 +32,17 @@ pub struct Timings {
     pub read_back: Duration,
 }
 
+/// ∂ℓ/∂ the coefficients of a rendering.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Coefficients {
+    pub positions: Vec<f64>,
+    pub colors: Vec<f64>,
+    pub light: [[f64; 3]; 9],
+    /// ∂ℓ/∂ the pose's rotation matrix and translation.
+    pub rotation: [[f64; 3]; 3],
+    pub translation: [f64; 3],
+}
+
 pub trait Renderer {
     fn evaluate(&mut self, scene: &Scene, positions: &[f64], colors: &[f64]) -> Result<Evaluation>;
     fn timings(&self) -> Timings;
@@ -194,6 +205,39 @@ impl CpuRenderer {
             height: vis.height as u32,
             pixels,
         }
+    }
+
+    /// ln p(photo | face) and its gradient with respect to the position and colour coefficients
+    /// and the light, at the current visibility (see `gradient`).
+    pub fn gradient(
+        &mut self,
+        scene: &Scene,
+        positions: &[f64],
+        colors: &[f64],
+    ) -> Result<(f64, Coefficients)> {
+        let e = self.evaluate(scene, positions, colors)?;
+        let m = self.morphable.clone();
+        let view = View::new(scene, m.triangles.len(), m.vertex_count(), &self.pixel);
+        let g = super::gradient::gradient(&super::gradient::Inputs {
+            view: &view,
+            frame: self.frame.as_ref().unwrap(),
+            positions: &self.positions,
+            colors: &self.colors,
+            triangles: &m.triangles,
+            adjacency: &self.adjacency,
+            vis: self.vis.as_ref().unwrap(),
+            target: &self.target,
+        });
+        Ok((
+            e.log_likelihood,
+            Coefficients {
+                positions: super::gradient::coefficients(&m.positions, &g.positions),
+                colors: super::gradient::coefficients(&m.colors, &g.colors),
+                light: g.light,
+                rotation: g.rotation,
+                translation: g.translation,
+            },
+        ))
     }
 
     pub fn visibility(&self) -> Option<&Visibility> {

@@ -9,6 +9,7 @@ pub mod color_transform;
 pub mod colormap;
 pub mod device;
 pub mod engine;
+pub mod gradient;
 pub mod instance;
 pub mod layers;
 pub mod likelihood;
