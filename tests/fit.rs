@@ -388,6 +388,26 @@ fn bad_inputs_get_one_line_naming_the_file() {
     );
     // Not a model.
     check([photo, photo, lms], "face.png", "");
+    // An occlusion prior that is not a probability.
+    let o3 = facemorph(&[
+        "fit",
+        "--model",
+        model,
+        "--image",
+        photo,
+        "--landmarks",
+        lms,
+        "-o",
+        o,
+        "--occlusion",
+        "1.5",
+    ]);
+    let err = String::from_utf8_lossy(&o3.stderr);
+    assert!(!o3.status.success(), "--occlusion 1.5 succeeded");
+    assert!(
+        err.trim_end().lines().count() == 1 && err.contains("--occlusion") && err.contains("1.5"),
+        "{err}"
+    );
     assert!(!out.exists(), "a failed fit left {out:?}");
 }
 
@@ -447,4 +467,106 @@ fn the_bfm_mapping_keeps_the_sides_of_the_face() {
     for id in [8, 30, 33, 51, 57, 62, 66] {
         assert!(x(id).abs() < 10.0, "iBUG {id} is on the midline");
     }
+}
+
+/// The MAP steps between the chains: the landmark term's gradient against central differences,
+/// then the ascent from the mean face at a wrong pose climbs the posterior and recovers the
+/// coefficients and the pose that made the photo.
+#[test]
+fn refine_climbs_the_posterior_towards_the_truth() {
+    use facemorph::fit::params::Parameters;
+    use facemorph::fit::posterior::{Landmark2d, Posterior};
+    let t = truth(0.35);
+    let fm = FitModel::new(common::dome_momo(50, 6, 3, 4), &t.model, 0).unwrap();
+    let photo = image::open(&t.photo).unwrap().to_rgb8();
+    let tlms = std::fs::read_to_string(&t.landmarks).unwrap();
+    let lm: Vec<Landmark2d> = tlms
+        .lines()
+        .zip(&fm.model_landmark_vertices)
+        .map(|(line, &vertex)| {
+            let f: Vec<&str> = line.split_whitespace().collect();
+            Landmark2d {
+                id: f[0].into(),
+                target: [f[2].parse().unwrap(), f[3].parse().unwrap()],
+                vertex,
+            }
+        })
+        .collect();
+    let target = Arc::new(Target::new(&photo));
+    // With an occlusion prior: without one, a contour pixel turning background costs ~100 and
+    // the point-sampled contour's jumps stop the ascent after a few steps (coefficient error
+    // 1.71 → 1.93 here); the chains, which need no gradient, are what fits then.
+    let pixel = PixelModel {
+        occlusion: 0.01,
+        ..Default::default()
+    };
+    let renderer = Box::new(CpuRenderer::new(fm.morphable.clone(), target, pixel));
+    let mut post = Posterior::new(&fm, lm, 4.0, renderer);
+    let (shape, expression) = (vec![1.0, -0.8, 0.5, 0.0, 0.3, -0.2], vec![0.8, 0.0, -0.5]);
+    let mut truth = Parameters::mean(t.scene, 6, 3, 4);
+    truth.shape = shape.clone();
+    truth.expression = expression.clone();
+    truth.color = vec![0.5, -0.5, 0.3, 0.0];
+
+    // Landmark gradient: coefficients and pose.
+    let mut at = truth.clone();
+    at.shape[0] += 0.7;
+    at.expression[1] -= 0.5;
+    at.scene.pose.yaw += 0.05;
+    at.scene.pose.translation[0] += 4.0;
+    let (g, dr, dt) = post.landmark_gradient(&at);
+    let angles = at.scene.pose.angle_gradient(&dr);
+    let central = |change: &dyn Fn(&mut Parameters, f64), h: f64| {
+        let l = |d: f64| {
+            let mut p = at.clone();
+            change(&mut p, d);
+            post.landmark_term(&p)
+        };
+        (l(h) - l(-h)) / (2.0 * h)
+    };
+    // The instance is f32: differences over steps the rounding cannot swamp, compared to 1e-3.
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-3 * (1.0 + b.abs());
+    for k in 0..6 {
+        let fd = central(&|p, d| p.shape[k] += d, 1e-2);
+        assert!(close(g[k], fd), "shape {k}: {} vs {fd}", g[k]);
+    }
+    for k in 0..3 {
+        let fd = central(&|p, d| p.expression[k] += d, 1e-2);
+        assert!(close(g[6 + k], fd), "expression {k}: {} vs {fd}", g[6 + k]);
+        let fd = central(&|p, d| p.scene.pose.translation[k] += d, 1e-2);
+        assert!(close(dt[k], fd), "translation {k}: {} vs {fd}", dt[k]);
+    }
+    let fd = central(&|p, d| p.scene.pose.yaw += d, 1e-4);
+    assert!(close(angles[0], fd), "yaw: {} vs {fd}", angles[0]);
+    let fd = central(&|p, d| p.scene.pose.roll += d, 1e-4);
+    assert!(close(angles[2], fd), "roll: {} vs {fd}", angles[2]);
+
+    // The ascent from the mean face, turned and shifted away from the truth.
+    let mut start = Parameters::mean(t.scene, 6, 3, 4);
+    start.scene.pose.yaw -= 0.08;
+    start.scene.pose.translation[1] += 5.0;
+    let coefficient_error = |p: &Parameters| -> f64 {
+        let d: f64 = p
+            .shape
+            .iter()
+            .zip(&shape)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            + p.expression
+                .iter()
+                .zip(&expression)
+                .map(|(a, b)| (a - b).powi(2))
+                .sum::<f64>();
+        d.sqrt()
+    };
+    let mut refine = facemorph::fit::refine::Refine::new(&fm, &photo, pixel, 1);
+    let (fitted, report) = refine.run(&mut post, start.clone(), 60).unwrap();
+    let (before, after) = (coefficient_error(&start), coefficient_error(&fitted));
+    let yaw = (fitted.scene.pose.yaw - t.scene.pose.yaw).abs();
+    eprintln!("{report:?}: coefficient error {before:.3} → {after:.3}, yaw error {yaw:.4}");
+    assert!(report.end > report.start + 100.0, "{report:?}");
+    // Measured: 1.71 → 0.97 and yaw 0.0012 (with the cost-free occlusion of the original
+    // likelihood: 1.71 → 2.3, the silhouette grows over the backdrop).
+    assert!(after < 0.7 * before, "coefficient error {before} → {after}");
+    assert!(yaw < 0.01, "yaw error {yaw} (start 0.08)");
 }

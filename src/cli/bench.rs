@@ -34,6 +34,12 @@ pub enum Args {
         /// Weight of the image term (1: independent pixels).
         #[arg(long, default_value_t = facemorph::fit::run::IMAGE_WEIGHT)]
         image_weight: f64,
+        /// L-BFGS steps on shape and expression between the chains.
+        #[arg(long, default_value_t = facemorph::fit::run::Options::default().refine_iterations)]
+        refine_steps: usize,
+        /// Prior probability that a face pixel is hidden (0: none).
+        #[arg(long, default_value_t = facemorph::render::likelihood::OCCLUSION)]
+        occlusion: f64,
     },
     /// Known-truth correspondence (Gaussian and face prior, three target extents), then
     /// Algorithm 1's time at ~10k and full resolution with a rank-1000 face prior, GPU and CPU twin.
@@ -117,12 +123,19 @@ pub fn run(a: Args) -> Result<()> {
             backend,
             fitting_vertices,
             image_weight,
+            refine_steps,
+            occlusion,
         } => {
             let o = facemorph::fit::run::Options {
                 landmark_steps,
                 image_steps,
                 backend,
                 image_weight,
+                refine_iterations: refine_steps,
+                pixel: facemorph::render::likelihood::PixelModel {
+                    occlusion,
+                    ..Default::default()
+                },
                 ..Default::default()
             };
             bench::fit::report(

@@ -51,6 +51,14 @@ pub struct Batch {
     /// go together).
     #[arg(long, default_value_t = super::run::IMAGE_WEIGHT)]
     pub image_weight: f64,
+    /// L-BFGS steps on shape, expression, colour, light and pose between the chains, with the
+    /// image term's gradient (0: the chains alone, the default).
+    #[arg(long, default_value_t = Options::default().refine_iterations)]
+    pub refine_steps: usize,
+    /// Prior probability that a face pixel is hidden (hair, hands, glasses): such a pixel costs
+    /// −ln ρ instead of pulling the face away; 0: the whole face is visible.
+    #[arg(long, default_value_t = crate::render::likelihood::OCCLUSION)]
+    pub occlusion: f64,
     /// Keep fit folders that are complete.
     #[arg(long)]
     pub resume: bool,
@@ -156,6 +164,11 @@ pub fn options(b: &Batch) -> Options {
         backend: b.backend,
         mapping: b.mapping.clone(),
         image_weight: b.image_weight,
+        refine_iterations: b.refine_steps,
+        pixel: crate::render::likelihood::PixelModel {
+            occlusion: b.occlusion,
+            ..Default::default()
+        },
         ..Options::default()
     }
 }

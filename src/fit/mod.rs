@@ -12,5 +12,6 @@ pub mod init;
 pub mod params;
 pub mod posterior;
 pub mod proposals;
+pub mod refine;
 pub mod result;
 pub mod run;

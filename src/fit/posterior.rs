@@ -98,6 +98,46 @@ impl<'a> Posterior<'a> {
             .collect()
     }
 
+    /// ∂(landmark term)/∂(shape and expression coefficients, as one vector), ∂/∂R and ∂/∂t of
+    /// the pose.
+    pub fn landmark_gradient(&self, p: &Parameters) -> (Vec<f64>, [[f64; 3]; 3], [f64; 3]) {
+        let a = self.model.position_coefficients(&p.shape, &p.expression);
+        let x = self.rows.instance(&a);
+        let r = p.scene.pose.rotation();
+        let cam = &p.scene.camera;
+        let (f, c) = (cam.focal_px(), cam.centre_px());
+        let s2 = self.sigma * self.sigma;
+        let mut g = vec![0.0; a.len()];
+        let mut rotation = [[0.0; 3]; 3];
+        let mut translation = [0.0; 3];
+        for (i, (v, l)) in x.chunks_exact(3).zip(&self.landmarks).enumerate() {
+            let e = p.scene.pose.apply([v[0] as f64, v[1] as f64, v[2] as f64]);
+            let w = -e[2];
+            if !(w >= cam.near && w <= cam.far) {
+                continue;
+            }
+            let q = [c[0] + f * e[0] / w, c[1] - f * e[1] / w];
+            let dq = [0, 1].map(|k| -(q[k] - l.target[k]) / s2);
+            let de = glam::DVec3::new(
+                dq[0] * f / w,
+                -dq[1] * f / w,
+                (dq[0] * e[0] - dq[1] * e[1]) * f / (w * w),
+            );
+            let dx = r.transpose() * de;
+            for a in 0..3 {
+                translation[a] += de[a];
+                for b in 0..3 {
+                    rotation[a][b] += de[a] * v[b] as f64;
+                }
+            }
+            for (k, gk) in g.iter_mut().enumerate() {
+                let u = &self.rows.column(k)[3 * i..3 * i + 3];
+                *gk += u[0] as f64 * dx.x + u[1] as f64 * dx.y + u[2] as f64 * dx.z;
+            }
+        }
+        (g, rotation, translation)
+    }
+
     pub fn landmark_term(&self, p: &Parameters) -> f64 {
         self.project(p)
             .iter()

@@ -30,6 +30,9 @@ use std::sync::Arc;
 /// vs 1.17°, landmarks 1.54 vs 2.04 px.
 pub const IMAGE_WEIGHT: f64 = 0.05;
 
+/// The MAP steps' gradients come from the fitting image downsampled by this factor.
+const REFINE_FACTOR: u32 = 2;
+
 #[derive(Clone, Debug)]
 pub struct Options {
     pub landmark_steps: usize,
@@ -45,6 +48,9 @@ pub struct Options {
     pub mapping: Option<PathBuf>,
     /// Weight of the image term in the posterior (1: every pixel an independent observation).
     pub image_weight: f64,
+    /// L-BFGS steps on shape, expression, colour, light and pose before the image chain
+    /// (`refine`; 0: none, the default — see `refine` for what it measured).
+    pub refine_iterations: usize,
 }
 
 impl Default for Options {
@@ -60,6 +66,7 @@ impl Default for Options {
             backend: Backend::Auto,
             mapping: None,
             image_weight: IMAGE_WEIGHT,
+            refine_iterations: 0,
         }
     }
 }
@@ -87,6 +94,9 @@ pub struct Details {
     pub acceptance_image_chain: Vec<AcceptanceRow>,
     /// The model had no colour: the colour prior was used.
     pub color_prior: bool,
+    /// The MAP steps between the chains (none in fits made before them, or with 0 steps).
+    #[serde(default)]
+    pub refine: Option<super::refine::Report>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -321,6 +331,7 @@ pub fn fit(
     o: &Options,
     observer: &dyn Observer,
 ) -> Result<Fit> {
+    o.pixel.check().map_err(Error::msg)?;
     let (pw, ph) = photo.dimensions();
     let ids: Vec<String> = landmarks.iter().map(|(id, _)| id.clone()).collect();
     let vertices = model.landmark_vertices(&ids, o.mapping.as_deref())?;
@@ -417,19 +428,31 @@ pub fn fit(
     // alternated (each depends on the other): random walks over 200 colour coefficients would
     // take far longer than the chain to get there.
     let mut start = lchain.best.clone();
-    for _ in 0..3 {
-        if let Some(l) = light.fit(&start) {
+    // The image term's weight tempers the colour fit alike (σ / √w): untempered, the colour
+    // comes out 4× the prior's typical norm, and the chain bends the shape to match it.
+    let sigma = o.pixel.sigma / o.image_weight.max(1e-12).sqrt();
+    let mut appearance_fit = |start: &mut Parameters, rounds: usize| {
+        for _ in 0..rounds {
+            if let Some(l) = light.fit(start) {
+                start.scene.light = l;
+            }
+            if let Some(c) = light.fit_color(start, sigma) {
+                start.color = c;
+            }
+        }
+        if let Some(l) = light.fit(start) {
             start.scene.light = l;
         }
-        // The image term's weight tempers the colour fit alike (σ / √w): untempered, the colour
-        // comes out 4× the prior's typical norm, and the chain bends the shape to match it.
-        let sigma = o.pixel.sigma / o.image_weight.max(1e-12).sqrt();
-        if let Some(c) = light.fit_color(&start, sigma) {
-            start.color = c;
-        }
-    }
-    if let Some(l) = light.fit(&start) {
-        start.scene.light = l;
+    };
+    appearance_fit(&mut start, 3);
+
+    // Then MAP steps on shape, appearance and pose together.
+    let mut refined = None;
+    if o.image_steps > 0 && o.refine_iterations > 0 {
+        let mut refine = super::refine::Refine::new(model, &image, o.pixel, REFINE_FACTOR);
+        let (p, report) = refine.run(&mut post, start, o.refine_iterations)?;
+        start = p;
+        refined = Some(report);
     }
     let mut light_fit = |p: &Parameters| light.fit(p);
     let after_landmarks = error_px(&post, &lchain.best, &crop, &points);
@@ -491,6 +514,7 @@ pub fn fit(
         acceptance_landmark_chain: rows(&lchain.acceptance),
         acceptance_image_chain: rows(&ichain.acceptance),
         color_prior: model.color_prior,
+        refine: refined,
     };
     let image_evaluations = post.renderer.timings().evaluations;
     Ok(Fit {
