@@ -425,13 +425,18 @@ impl GpuRenderer {
         })
     }
 
-    /// `new` when a GPU context exists (None without one, or on FACEMORPH_BACKEND=cpu).
+    /// `new` when a hardware GPU context exists (None without one, on a CPU device, or on
+    /// FACEMORPH_BACKEND=cpu): what `--backend auto` fits with.
     pub fn auto(
         morphable: Arc<Morphable>,
         target: Arc<Target>,
         pixel: PixelModel,
     ) -> Result<Option<Self>> {
         match gpu::context() {
+            // A software Vulkan device (lavapipe) rasterizes on the same cores as the CPU twin,
+            // and slower: one full fit took 56–74 s on llvmpipe against 49–51 s on the twin
+            // (2-core EPYC, `bench fit`).
+            Some(c) if c.info.device_type == wgpu::DeviceType::Cpu => Ok(None),
             Some(_) => Self::new(morphable, target, pixel).map(Some),
             None => Ok(None),
         }
