@@ -299,13 +299,12 @@ pub fn timing(
 pub fn report(
     model_path: &std::path::Path,
     background_path: &std::path::Path,
-    fitting_vertices: usize,
     faces: usize,
-    seed: u64,
-    o: &Options,
+    settings: &crate::fit::settings::Settings,
     out: &mut dyn FnMut(String),
 ) -> Result<()> {
-    let m = crate::fit::batch::load_model(model_path, fitting_vertices)?;
+    let (o, seed) = (&settings.options(None), settings.seed);
+    let m = crate::fit::batch::load_model(model_path, settings.fitting_vertices)?;
     let bg = crate::fit::batch::read_photo(background_path)?;
     out(format!("machine: {}", super::machine()));
     out(format!(

@@ -21,25 +21,8 @@ pub enum Args {
         background: PathBuf,
         #[arg(long, default_value_t = 10)]
         faces: usize,
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        #[arg(long, default_value_t = 5000)]
-        landmark_steps: usize,
-        #[arg(long, default_value_t = 10000)]
-        image_steps: usize,
-        #[arg(long, value_enum, default_value = "auto")]
-        backend: Backend,
-        #[arg(long, default_value_t = 15000)]
-        fitting_vertices: usize,
-        /// Weight of the image term (1: independent pixels).
-        #[arg(long, default_value_t = facemorph::fit::run::IMAGE_WEIGHT)]
-        image_weight: f64,
-        /// L-BFGS steps on shape and expression between the chains.
-        #[arg(long, default_value_t = facemorph::fit::run::Options::default().refine_iterations)]
-        refine_steps: usize,
-        /// Prior probability that a face pixel is hidden (0: none).
-        #[arg(long, default_value_t = facemorph::render::likelihood::OCCLUSION)]
-        occlusion: f64,
+        #[command(flatten)]
+        settings: facemorph::fit::settings::Settings,
     },
     /// Known-truth correspondence (Gaussian and face prior, three target extents), then
     /// Algorithm 1's time at ~10k and full resolution with a rank-1000 face prior, GPU and CPU twin.
@@ -117,37 +100,8 @@ pub fn run(a: Args) -> Result<()> {
             model,
             background,
             faces,
-            seed,
-            landmark_steps,
-            image_steps,
-            backend,
-            fitting_vertices,
-            image_weight,
-            refine_steps,
-            occlusion,
-        } => {
-            let o = facemorph::fit::run::Options {
-                landmark_steps,
-                image_steps,
-                backend,
-                image_weight,
-                refine_iterations: refine_steps,
-                pixel: facemorph::render::likelihood::PixelModel {
-                    occlusion,
-                    ..Default::default()
-                },
-                ..Default::default()
-            };
-            bench::fit::report(
-                &model,
-                &background,
-                fitting_vertices,
-                faces,
-                seed,
-                &o,
-                &mut print,
-            )
-        }
+            settings,
+        } => bench::fit::report(&model, &background, faces, &settings, &mut print),
         Args::IctModel {
             facekit,
             face_vertices,

@@ -26,17 +26,8 @@ pub enum Args {
     Model {
         #[command(flatten)]
         build: facemorph::model::build::Options,
-        /// Curves up to this many components.
-        #[arg(long, default_value_t = 50)]
-        max_components: usize,
-        /// Random samples per point of the specificity curve.
-        #[arg(long, default_value_t = 100)]
-        samples: usize,
-        /// Vertices the distances are measured on (a random subset; 0: all).
-        #[arg(long, default_value_t = 5000)]
-        max_vertices: usize,
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
+        #[command(flatten)]
+        metrics: facemorph::model::metrics::Options,
         /// Output folder.
         #[arg(short, long)]
         output: PathBuf,
@@ -85,20 +76,14 @@ pub fn run(a: Args) -> Result<()> {
         }
         Args::Model {
             build,
-            max_components,
-            samples,
-            max_vertices,
-            seed,
+            metrics,
             output,
         } => {
-            use facemorph::model::metrics::{evaluate, Options};
-            let o = Options {
-                max_components,
-                samples,
-                max_vertices,
-                seed,
-            };
-            let c = evaluate(&build, &o, &facemorph::model::build::Quiet)?;
+            let c = facemorph::model::metrics::evaluate(
+                &build,
+                &metrics,
+                &facemorph::model::build::Quiet,
+            )?;
             c.write(&output)?;
             print(c.lines());
             println!(

@@ -7,7 +7,6 @@ use super::chain::Observer;
 use super::face::FitModel;
 use super::run::{self, Options};
 use crate::error::{Error, Result};
-use crate::gpu::Backend;
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Clone, Debug)]
@@ -29,36 +28,8 @@ pub struct Batch {
     /// JSON mapping photo landmark ids to model landmark ids or vertex indices.
     #[arg(long)]
     pub mapping: Option<PathBuf>,
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
-    #[arg(long, default_value_t = 5000)]
-    pub landmark_steps: usize,
-    #[arg(long, default_value_t = 10000)]
-    pub image_steps: usize,
-    /// Fitting image side (px).
-    #[arg(long, default_value_t = 384)]
-    pub size: u32,
-    /// The landmarks' box's longer side in the fitting image (px).
-    #[arg(long, default_value_t = 256.0)]
-    pub face_px: f64,
-    #[arg(long, value_enum, default_value = "auto")]
-    pub backend: Backend,
-    /// Vertices of the mesh the chains render (the model decimated; 0 = the model's own).
-    #[arg(long, default_value_t = 15000)]
-    pub fitting_vertices: usize,
-    /// Weight of the image term in the posterior (1: every pixel an independent observation, as
-    /// scalismo-faces; the default counts about one per 20 pixels, as neighbouring pixels' misfits
-    /// go together).
-    #[arg(long, default_value_t = super::run::IMAGE_WEIGHT)]
-    pub image_weight: f64,
-    /// L-BFGS steps on shape, expression, colour, light and pose between the chains, with the
-    /// image term's gradient (0: the chains alone, the default).
-    #[arg(long, default_value_t = Options::default().refine_iterations)]
-    pub refine_steps: usize,
-    /// Prior probability that a face pixel is hidden (hair, hands, glasses): such a pixel costs
-    /// −ln ρ instead of pulling the face away; 0: the whole face is visible.
-    #[arg(long, default_value_t = crate::render::likelihood::OCCLUSION)]
-    pub occlusion: f64,
+    #[command(flatten)]
+    pub settings: super::settings::Settings,
     /// Keep fit folders that are complete.
     #[arg(long)]
     pub resume: bool,
@@ -154,25 +125,6 @@ pub fn complete(dir: &Path) -> bool {
     super::result::read(dir).is_ok()
 }
 
-pub fn options(b: &Batch) -> Options {
-    Options {
-        landmark_steps: b.landmark_steps,
-        image_steps: b.image_steps,
-        seed: b.seed,
-        face_px: b.face_px,
-        size: b.size,
-        backend: b.backend,
-        mapping: b.mapping.clone(),
-        image_weight: b.image_weight,
-        refine_iterations: b.refine_steps,
-        pixel: crate::render::likelihood::PixelModel {
-            occlusion: b.occlusion,
-            ..Default::default()
-        },
-        ..Options::default()
-    }
-}
-
 pub fn load_model(path: &Path, fitting_vertices: usize) -> Result<FitModel> {
     FitModel::new(crate::model::file::read_momo(path)?, path, fitting_vertices)
 }
@@ -255,14 +207,14 @@ pub trait Progress {
 /// photo's own error.
 pub fn run(b: &Batch, progress: &dyn Progress) -> Result<usize> {
     let jobs = jobs(b)?;
-    let model = load_model(&b.model, b.fitting_vertices)?;
+    let model = load_model(&b.model, b.settings.fitting_vertices)?;
     if model.color_prior {
         eprintln!(
             "note: {} has no colour model; fitting with the colour prior",
             b.model.display()
         );
     }
-    let o = options(b);
+    let o = b.settings.options(b.mapping.clone());
     let mut failed = 0;
     for job in &jobs {
         let outcome = if b.resume && complete(&job.output) {

@@ -15,3 +15,4 @@ pub mod proposals;
 pub mod refine;
 pub mod result;
 pub mod run;
+pub mod settings;

@@ -20,14 +20,18 @@ use serde::Serialize;
 use std::io::Write as _;
 use std::path::Path;
 
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, clap::Args)]
 pub struct Options {
     /// Curves up to this many components (capped at n − 2, what leave-one-out models have).
+    #[arg(long, default_value_t = 50)]
     pub max_components: usize,
-    /// Random samples per k for specificity.
+    /// Random samples per point of the specificity curve.
+    #[arg(long, default_value_t = 100)]
     pub samples: usize,
     /// Vertices the distances are measured on (a fixed random subset; 0: all).
+    #[arg(long, default_value_t = 5000)]
     pub max_vertices: usize,
+    #[arg(long, default_value_t = 1)]
     pub seed: u64,
 }
 
