@@ -471,22 +471,22 @@ fn image_gradient_matches_finite_differences() {
             };
             (l(step) - l(-step)) / (2.0 * step)
         };
-        let numeric: Vec<f64> = (0..at.len())
-            .map(|k| central(0.1, &|d, _, a, _| a[k] += d))
-            .collect();
-        // Without a silhouette the gradient is exact up to the differences' own error; with
-        // one, the edge estimate is within what one-pixel coverage steps allow.
+        // Shape and pose: without a silhouette the gradient is exact up to the differences' own
+        // error; with one, the edge estimate is within what one-pixel coverage steps allow.
         let (c, r) = if name == "close-up" {
             (0.999, 0.98..1.02)
         } else {
             (0.97, 0.75..1.33)
         };
+        let numeric: Vec<f64> = (0..at.len())
+            .map(|k| central(0.1, &|d, _, a, _| a[k] += d))
+            .collect();
         agree(
             &format!("{name}, shape"),
             &analytic.positions,
             &numeric,
             c,
-            r,
+            r.clone(),
         );
         let numeric: Vec<f64> = (0..at_color.len())
             .map(|k| central(0.01, &|d, _, _, c| c[k] += d))
@@ -534,11 +534,6 @@ fn image_gradient_matches_finite_differences() {
         // Angles and millimetres on one scale: ℓ per 0.01 rad and per mm.
         let unit = [0.01, 0.01, 0.01, 1.0, 1.0, 1.0];
         let scaled = |v: &[f64]| -> Vec<f64> { v.iter().zip(unit).map(|(a, u)| a * u).collect() };
-        let (c, r) = if name == "close-up" {
-            (0.999, 0.98..1.02)
-        } else {
-            (0.97, 0.75..1.33)
-        };
         agree(
             &format!("{name}, pose"),
             &scaled(&pose),

@@ -128,14 +128,7 @@ impl FitModel {
 
     /// Shape and expression coefficients as the position part's one vector.
     pub fn position_coefficients(&self, shape: &[f64], expression: &[f64]) -> Vec<f64> {
-        let mut a = vec![0.0; self.shape_rank + self.expression_rank];
-        for (i, v) in shape.iter().take(self.shape_rank).enumerate() {
-            a[i] = *v;
-        }
-        for (i, v) in expression.iter().take(self.expression_rank).enumerate() {
-            a[self.shape_rank + i] = *v;
-        }
-        a
+        position_coefficients(self.shape_rank, self.expression_rank, shape, expression)
     }
 
     /// Model vertex of each photo landmark id that has one (by `mapping`, else by model
@@ -188,4 +181,22 @@ impl FitModel {
         }
         Ok(out)
     }
+}
+
+/// `shape` then `expression` as one vector of `shape_rank + expression_rank` coefficients (missing
+/// ones 0, extra ones dropped).
+pub fn position_coefficients(
+    shape_rank: usize,
+    expression_rank: usize,
+    shape: &[f64],
+    expression: &[f64],
+) -> Vec<f64> {
+    let mut a = vec![0.0; shape_rank + expression_rank];
+    for (i, v) in shape.iter().take(shape_rank).enumerate() {
+        a[i] = *v;
+    }
+    for (i, v) in expression.iter().take(expression_rank).enumerate() {
+        a[shape_rank + i] = *v;
+    }
+    a
 }

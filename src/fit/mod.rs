@@ -12,6 +12,7 @@ pub mod init;
 pub mod params;
 pub mod posterior;
 pub mod proposals;
+pub mod reduced;
 pub mod refine;
 pub mod result;
 pub mod run;

@@ -105,24 +105,17 @@ impl<'a> Posterior<'a> {
         let x = self.rows.instance(&a);
         let r = p.scene.pose.rotation();
         let cam = &p.scene.camera;
-        let (f, c) = (cam.focal_px(), cam.centre_px());
         let s2 = self.sigma * self.sigma;
         let mut g = vec![0.0; a.len()];
         let mut rotation = [[0.0; 3]; 3];
         let mut translation = [0.0; 3];
         for (i, (v, l)) in x.chunks_exact(3).zip(&self.landmarks).enumerate() {
             let e = p.scene.pose.apply([v[0] as f64, v[1] as f64, v[2] as f64]);
-            let w = -e[2];
-            if !(w >= cam.near && w <= cam.far) {
+            let Some((q, _)) = cam.project(e) else {
                 continue;
-            }
-            let q = [c[0] + f * e[0] / w, c[1] - f * e[1] / w];
+            };
             let dq = [0, 1].map(|k| -(q[k] - l.target[k]) / s2);
-            let de = glam::DVec3::new(
-                dq[0] * f / w,
-                -dq[1] * f / w,
-                (dq[0] * e[0] - dq[1] * e[1]) * f / (w * w),
-            );
+            let de = glam::DVec3::from(cam.pull_back(e, dq));
             let dx = r.transpose() * de;
             for a in 0..3 {
                 translation[a] += de[a];
@@ -153,6 +146,15 @@ impl<'a> Posterior<'a> {
         let a = self.model.position_coefficients(&p.shape, &p.expression);
         let e = self.renderer.evaluate(&p.scene, &a, &p.color)?;
         Ok(self.image_weight * e.log_likelihood)
+    }
+
+    /// ln prior + ln landmarks + the weighted image term (rendered only when the rest is finite).
+    pub fn log_posterior(&mut self, p: &Parameters) -> Result<f64> {
+        let f = self.filter_terms(p).filter();
+        if f == f64::NEG_INFINITY {
+            return Ok(f);
+        }
+        Ok(f + self.image_term(p)?)
     }
 
     pub fn filter_terms(&self, p: &Parameters) -> Terms {

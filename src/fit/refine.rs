@@ -15,13 +15,13 @@
 //! stop the ascent within ~10 steps; with one (ρ = 0.01) it climbs further (a known face:
 //! coefficient error 1.71 → 0.97, yaw error 0.08 → 0.001 rad, `tests/fit.rs`).
 
+use super::face::FitModel;
 use super::params::Parameters;
 use super::posterior::Posterior;
+use super::reduced::Reduced;
 use crate::error::Result;
-use crate::render::engine::CpuRenderer;
-use crate::render::likelihood::{PixelModel, Target};
+use crate::render::likelihood::PixelModel;
 use image::RgbImage;
-use std::sync::Arc;
 
 /// What the ascent did.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -34,10 +34,7 @@ pub struct Report {
     pub end: f64,
 }
 
-pub struct Refine {
-    renderer: CpuRenderer,
-    factor: u32,
-}
+pub struct Refine(Reduced);
 
 /// L-BFGS memory.
 const MEMORY: usize = 8;
@@ -48,41 +45,15 @@ const ANGLE: f64 = 0.01;
 
 impl Refine {
     /// Gradients from `crop_image` downsampled by `factor`.
-    pub fn new(
-        model: &super::face::FitModel,
-        crop_image: &RgbImage,
-        pixel: PixelModel,
-        factor: u32,
-    ) -> Self {
-        let (w, h) = crop_image.dimensions();
-        let small = if factor > 1 {
-            image::imageops::resize(
-                crop_image,
-                (w / factor).max(1),
-                (h / factor).max(1),
-                image::imageops::FilterType::Triangle,
-            )
-        } else {
-            crop_image.clone()
-        };
-        Refine {
-            renderer: CpuRenderer::new(
-                model.morphable.clone(),
-                Arc::new(Target::new(&small)),
-                pixel,
-            ),
-            factor,
-        }
+    pub fn new(model: &FitModel, crop_image: &RgbImage, pixel: PixelModel, factor: u32) -> Self {
+        Refine(Reduced::new(model, crop_image, pixel, factor))
     }
 
     /// ∂ ln posterior / ∂ the ascent's variables at `p`, in `pack`'s order and units.
     fn gradient(&mut self, post: &Posterior, p: &Parameters) -> Result<Vec<f64>> {
-        let mut scene = p.scene;
-        scene.camera = scene.camera.scaled(1.0 / self.factor as f64);
         let a = post.model.position_coefficients(&p.shape, &p.expression);
-        let (_, image) = self.renderer.gradient(&scene, &a, &p.color)?;
-        // Each small pixel stands for factor² fitting pixels.
-        let w = post.image_weight * (self.factor * self.factor) as f64;
+        let (_, image) = self.0.gradient(p)?;
+        let w = post.image_weight * self.0.area();
         let (landmarks, lr, lt) = post.landmark_gradient(p);
         let mut g: Vec<f64> = (0..a.len())
             .map(|k| w * image.positions[k] + landmarks[k] - a[k])
@@ -125,13 +96,6 @@ impl Refine {
             pose.translation = [x[o + 3], x[o + 4], x[o + 5]];
             q
         };
-        let score = |post: &mut Posterior, q: &Parameters| -> Result<f64> {
-            let f = post.filter_terms(q).filter();
-            if f == f64::NEG_INFINITY {
-                return Ok(f);
-            }
-            Ok(f + post.image_term(q)?)
-        };
         let mut x = post
             .model
             .position_coefficients(&start.shape, &start.expression);
@@ -140,7 +104,7 @@ impl Refine {
         let pose = &start.scene.pose;
         x.extend([pose.yaw, pose.pitch, pose.roll].map(|a| a / ANGLE));
         x.extend(pose.translation);
-        let mut fx = score(post, &start)?;
+        let mut fx = post.log_posterior(&start)?;
         let mut report = Report {
             start: fx,
             end: fx,
@@ -212,7 +176,7 @@ impl Refine {
             for _ in 0..6 {
                 let trial: Vec<f64> = x.iter().zip(&q).map(|(a, d)| a + t * d).collect();
                 let p = with(&start, &trial);
-                let f = score(post, &p)?;
+                let f = post.log_posterior(&p)?;
                 report.evaluations += 1;
                 if f > fx + 1e-4 * t * slope {
                     found = Some((trial, p, f));

@@ -9,6 +9,7 @@ use super::init;
 use super::params::Parameters;
 use super::posterior::{Landmark2d, Posterior};
 use super::proposals;
+use super::reduced::Reduced;
 use crate::error::{Error, Result};
 use crate::gpu::Backend;
 use crate::render::engine::{CpuRenderer, Renderer};
@@ -176,66 +177,16 @@ fn untransform(
 }
 
 /// The least-squares light for the face at `p`, from a quarter-resolution rendering.
-pub struct LightFit {
-    renderer: CpuRenderer,
-    factor: u32,
-    model_split: (usize, usize),
-}
+pub struct LightFit(Reduced);
 
 impl LightFit {
     pub fn new(model: &FitModel, crop_image: &RgbImage, pixel: PixelModel) -> Self {
-        let factor = 4;
-        let (w, h) = crop_image.dimensions();
-        let small = image::imageops::resize(
-            crop_image,
-            (w / factor).max(1),
-            (h / factor).max(1),
-            image::imageops::FilterType::Triangle,
-        );
-        LightFit {
-            renderer: CpuRenderer::new(
-                model.morphable.clone(),
-                Arc::new(Target::new(&small)),
-                pixel,
-            ),
-            factor,
-            model_split: (model.shape_rank, model.expression_rank),
-        }
-    }
-
-    /// The quarter-resolution rendering of the face at `p`.
-    fn buffers(&mut self, p: &Parameters) -> crate::render::layers::Buffers {
-        let mut scene = p.scene;
-        scene.camera = scene.camera.scaled(1.0 / self.factor as f64);
-        let a = self.coefficients(p);
-        self.renderer.buffers(&scene, &a, &p.color)
-    }
-
-    /// ln p(photo | face) at quarter resolution, each pixel standing for the pixels it covers:
-    /// the image term at a sixteenth of the cost, for the shape refinement's gradients.
-    pub fn log_likelihood(&mut self, p: &Parameters) -> Result<f64> {
-        let mut scene = p.scene;
-        scene.camera = scene.camera.scaled(1.0 / self.factor as f64);
-        let a = self.coefficients(p);
-        let e = self.renderer.evaluate(&scene, &a, &p.color)?;
-        Ok(e.log_likelihood * (self.factor * self.factor) as f64)
-    }
-
-    fn coefficients(&self, p: &Parameters) -> Vec<f64> {
-        let (s, e) = self.model_split;
-        let mut a = vec![0.0; s + e];
-        for (i, v) in p.shape.iter().take(s).enumerate() {
-            a[i] = *v;
-        }
-        for (i, v) in p.expression.iter().take(e).enumerate() {
-            a[s + i] = *v;
-        }
-        a
+        LightFit(Reduced::new(model, crop_image, pixel, 4))
     }
 
     pub fn fit(&mut self, p: &Parameters) -> Option<ShLight> {
-        let b = self.buffers(p);
-        let target = self.renderer.target.clone();
+        let b = self.0.buffers(p);
+        let target = self.0.renderer.target.clone();
         let inverse = untransform(&p.scene.color_transform);
         let samples: Vec<_> = b
             .pixels
@@ -255,16 +206,16 @@ impl LightFit {
     /// likelihood, each quarter-resolution pixel standing for the pixels it covers) under the
     /// prior α ~ N(0, I); every other quarter-resolution pixel in each direction is used.
     pub fn fit_color(&mut self, p: &Parameters, sigma: f64) -> Option<Vec<f64>> {
-        let b = self.buffers(p);
-        let target = self.renderer.target.clone();
-        let m = self.renderer.morphable.clone();
+        let b = self.0.buffers(p);
+        let target = self.0.renderer.target.clone();
+        let m = self.0.renderer.morphable.clone();
         let k = m.colors.rank();
         if k == 0 {
             return None;
         }
         let w = b.width as usize;
         let step = 2usize;
-        let cell = (self.factor as usize * step) as f64;
+        let cell = (self.0.factor as usize * step) as f64;
         let weight = cell * cell / (sigma * sigma);
         let inverse = untransform(&p.scene.color_transform);
         let mut ata = faer::Mat::<f64>::zeros(k, k);

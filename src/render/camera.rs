@@ -73,6 +73,11 @@ impl Camera {
     }
 
     /// The same camera for an image scaled by `s` (a crop's resampling).
+    /// ∂ℓ/∂(eye-space point) from ∂ℓ/∂(pixel position) of the projection at eye point `e`.
+    pub fn pull_back(&self, e: [f64; 3], d: [f64; 2]) -> [f64; 3] {
+        pull_back(self.focal_px(), e, d)
+    }
+
     pub fn scaled(&self, s: f64) -> Self {
         Camera {
             principal_point: [self.principal_point[0] * s, self.principal_point[1] * s],
@@ -81,6 +86,16 @@ impl Camera {
             ..*self
         }
     }
+}
+
+/// `Camera::pull_back` for a focal length in pixels: x = c + f·e_x/w, y = c − f·e_y/w, w = −e_z.
+pub fn pull_back(focal_px: f64, e: [f64; 3], d: [f64; 2]) -> [f64; 3] {
+    let (f, w) = (focal_px, -e[2]);
+    [
+        d[0] * f / w,
+        -d[1] * f / w,
+        (d[0] * e[0] - d[1] * e[1]) * f / (w * w),
+    ]
 }
 
 #[cfg(test)]

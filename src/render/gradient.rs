@@ -245,17 +245,13 @@ fn pixel_share(x: &Inputs, shaded: &[Option<Shaded>], i: usize) -> Option<Share>
         }
     }
 
-    // The pixel's surface point in eye space and the projection's Jacobian there.
+    // The pixel's surface point in eye space, where the projection is pulled back.
     let f = v.translation_focal[3] as f64;
     let [cx, cy] = [v.centre_near_far[0] as f64, v.centre_near_far[1] as f64];
     let depth = s.depth as f64;
     let ex = (px as f64 + 0.5 - cx) * depth / f;
     let ey = -(py as f64 + 0.5 - cy) * depth / f;
-    let point = [
-        g[0] * f / depth,
-        -g[1] * f / depth,
-        (g[0] * ex - g[1] * ey) * f / (depth * depth),
-    ];
+    let point = super::camera::pull_back(f, [ex, ey, -depth], g);
 
     // Shading: colour → lit → shading → SH polynomial → unit normal → interpolated normal.
     let [g0, g1, g2, k] = v.gain_contrast.map(|x| x as f64);
