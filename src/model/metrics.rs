@@ -21,6 +21,8 @@ use std::io::Write as _;
 use std::path::Path;
 
 #[derive(Clone, Copy, Debug, clap::Args)]
+// Its own group id: `eval model` flattens it beside `model::build::Options`.
+#[group(id = "metrics")]
 pub struct Options {
     /// Curves up to this many components (capped at n − 2, what leave-one-out models have).
     #[arg(long, default_value_t = 50)]
