@@ -202,6 +202,15 @@ fn fits_a_photo_of_the_model_and_is_deterministic() {
         p.pitch
     );
     assert_eq!(folder.result.trace.log_likelihood.len(), 800);
+    // The fit is the mean over the second half of the image chain's last three quarters.
+    let n: usize = steps.parse().unwrap();
+    let rest = n - n / 4;
+    assert_eq!(d.averaged_steps, rest - rest / 2);
+    let best = d
+        .best_sample
+        .as_ref()
+        .expect("the best sample beside the mean");
+    assert_ne!(best, &d.parameters);
     let accepted: usize = d.acceptance_image_chain.iter().map(|a| a.accepted).sum();
     assert!(accepted > 20, "{accepted} accepted image-chain proposals");
     // The chain log has both chains.

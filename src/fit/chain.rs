@@ -5,7 +5,7 @@
 //! two stages' acceptance keeps the full posterior invariant, and most bad proposals cost no
 //! rendering.
 
-use super::params::Parameters;
+use super::params::{Mean, Parameters};
 use super::posterior::{Posterior, Terms};
 use super::proposals::{self, Proposal};
 use crate::error::Result;
@@ -65,6 +65,8 @@ pub struct ChainResult {
     pub last_terms: Terms,
     pub steps: Vec<Step>,
     pub acceptance: Vec<Acceptance>,
+    /// The mean state over the chain's second half (the first is burn-in).
+    pub mean: Mean,
 }
 
 impl ChainResult {
@@ -87,6 +89,7 @@ impl ChainResult {
         }
         self.last = next.last;
         self.last_terms = next.last_terms;
+        self.mean = next.mean;
         self
     }
 }
@@ -122,6 +125,7 @@ pub fn run(
         .collect();
     let mut log = Vec::with_capacity(steps);
     let mut accepted_total = 0usize;
+    let mut mean = Mean::default();
     for step in 0..steps {
         let (i, prop) = proposals::pick(mixture, rng);
         acceptance[i].proposed += 1;
@@ -157,6 +161,9 @@ pub fn run(
                 best_terms = terms;
             }
         }
+        if step >= steps / 2 {
+            mean.add(&current);
+        }
         log.push(Step {
             stage,
             step,
@@ -176,6 +183,7 @@ pub fn run(
         }
     }
     Ok(ChainResult {
+        mean,
         last: current,
         best,
         best_terms,

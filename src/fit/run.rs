@@ -1,6 +1,6 @@
 //! One photo's fit: the fitting image and its landmarks, the pose from the landmarks, the landmark
-//! chain, the least-squares light, then the image chain; the best sample of the image chain is
-//! the fit.
+//! chain, the least-squares light, then the image chain; the fit is the image chain's posterior
+//! mean (see `Details::averaged_steps`), its best sample kept beside it.
 
 use super::chain::{self, Acceptance, ChainResult, Observer, Stage};
 use super::crop::Crop;
@@ -98,6 +98,18 @@ pub struct Details {
     /// The MAP steps between the chains (none in fits made before them, or with 0 steps).
     #[serde(default)]
     pub refine: Option<super::refine::Report>,
+    /// `parameters` are the mean state over the image chain's last `averaged_steps` steps (the
+    /// minimum-mean-squared-error estimate, every block averaged so that light and colour stay
+    /// matched); 0: no image chain, the landmark chain's best sample. The chain's best sample
+    /// overfits: on `bench fit` (4 faces, 2000 + 4000 steps) its shape error was 3.46 mm against
+    /// the mean's 3.35 (face region 2.76 / 2.60). A landmark chain is not averaged: its
+    /// random walk in the directions the landmarks leave free does not settle in its length,
+    /// and its mean was worse than its best sample (4.60 / 3.86 mm).
+    #[serde(default)]
+    pub averaged_steps: usize,
+    /// The image chain's best sample (highest posterior), where `parameters` are the mean.
+    #[serde(default)]
+    pub best_sample: Option<Parameters>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -443,16 +455,22 @@ pub fn fit(
         observer,
     )?;
     let ichain = first.then(rest);
-    let best = ichain.best.clone();
-    let t = ichain.best_terms;
+    let (estimate, t, best_sample) = match ichain.mean.get(&ichain.best) {
+        Some(mean) if o.image_steps > 0 => {
+            let mut t = post.filter_terms(&mean);
+            t.image = post.image_term(&mean)?;
+            (mean, t, Some(ichain.best.clone()))
+        }
+        _ => (ichain.best.clone(), ichain.best_terms, None),
+    };
     let fitted: Vec<[f64; 2]> = post
-        .project(&best)
+        .project(&estimate)
         .iter()
         .map(|q| crop.to_photo(q.unwrap_or([f64::NAN; 2])))
         .collect();
     let details = Details {
-        photo_camera: crop.photo_camera(&best.scene.camera, pw, ph),
-        parameters: best.clone(),
+        photo_camera: crop.photo_camera(&estimate.scene.camera, pw, ph),
+        parameters: estimate.clone(),
         crop,
         seed: o.seed,
         landmark_steps: o.landmark_steps,
@@ -460,12 +478,18 @@ pub fn fit(
         log_prior: t.prior,
         log_landmarks: t.landmarks,
         log_image: t.image,
-        landmark_error_px: error_px(&post, &best, &crop, &points),
+        landmark_error_px: error_px(&post, &estimate, &crop, &points),
         landmark_error_after_landmark_chain_px: after_landmarks,
         acceptance_landmark_chain: rows(&lchain.acceptance),
         acceptance_image_chain: rows(&ichain.acceptance),
         color_prior: model.color_prior,
         refine: refined,
+        averaged_steps: if best_sample.is_some() {
+            ichain.mean.count()
+        } else {
+            0
+        },
+        best_sample,
     };
     let image_evaluations = post.renderer.timings().evaluations;
     Ok(Fit {
