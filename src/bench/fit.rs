@@ -28,11 +28,16 @@ pub struct Row {
     /// landmarks outline (reference vertices inside their x–y box, in front).
     pub shape_mm: [f64; 2],
     pub face_mm: [f64; 2],
+    /// Over the whole mesh after a similarity alignment: one photo cannot tell a face's size (a
+    /// face k times larger and k times farther makes the same picture), only the prior does.
+    pub scaled_mm: [f64; 2],
     /// Over the surface the photo shows (vertices of the triangles the true rendering covers).
     pub visible_mm: [f64; 2],
     pub yaw_deg: [f64; 2],
     pub pitch_deg: [f64; 2],
     pub roll_deg: [f64; 2],
+    /// |fitted / true focal length − 1| in %: perspective the shape's depth can trade against.
+    pub focal_pct: [f64; 2],
     pub landmarks_px: [f64; 2],
     pub full_secs: f64,
     pub image_evaluations: u32,
@@ -170,7 +175,10 @@ fn pick(v: &[[f64; 3]], idx: &[usize]) -> Vec<[f64; 3]> {
 
 /// Mean vertex distance after the rigid alignment of `a` onto `b`.
 fn shape_error(a: &[[f64; 3]], b: &[[f64; 3]]) -> Result<f64> {
-    let t = crate::similarity::rigid(a, b)?;
+    aligned_error(crate::similarity::rigid(a, b)?, a, b)
+}
+
+fn aligned_error(t: crate::similarity::Similarity, a: &[[f64; 3]], b: &[[f64; 3]]) -> Result<f64> {
     Ok(a.iter()
         .zip(b)
         .map(|(p, q)| {
@@ -217,6 +225,11 @@ pub fn run(
             let p = &fit.details.parameters;
             let mesh = model.momo.instance(&p.shape, &p.expression, &[]);
             row.shape_mm[k] = shape_error(&mesh.positions, &truth_mesh.positions)?;
+            row.scaled_mm[k] = aligned_error(
+                crate::similarity::similarity(&mesh.positions, &truth_mesh.positions)?,
+                &mesh.positions,
+                &truth_mesh.positions,
+            )?;
             row.face_mm[k] = shape_error(
                 &pick(&mesh.positions, &region),
                 &pick(&truth_mesh.positions, &region),
@@ -229,6 +242,8 @@ pub fn run(
             row.yaw_deg[k] = (fp.yaw - tp.yaw).to_degrees().abs();
             row.pitch_deg[k] = (fp.pitch - tp.pitch).to_degrees().abs();
             row.roll_deg[k] = (fp.roll - tp.roll).to_degrees().abs();
+            let focal = fit.details.photo_camera.focal_px() / s.truth.scene.camera.focal_px();
+            row.focal_pct[k] = 100.0 * (focal - 1.0).abs();
             row.landmarks_px[k] = fit
                 .fitted
                 .iter()
@@ -321,7 +336,7 @@ pub fn report(
         o.landmark_steps, o.image_steps
     ));
     out(format!(
-        "{:>4} {:>8} {:>15} {:>15} {:>15} {:>13} {:>13} {:>13} {:>15} {:>8} {:>7}",
+        "{:>4} {:>8} {:>15} {:>15} {:>15} {:>13} {:>13} {:>13} {:>13} {:>15} {:>8} {:>7}",
         "face",
         "yaw",
         "shape (mm)",
@@ -330,12 +345,13 @@ pub fn report(
         "yaw err (°)",
         "pitch err",
         "roll err",
+        "focal (%)",
         "landmarks (px)",
         "time (s)",
         "evals"
     ));
     // One line of pairs: (landmark-only, full) for each error, then time and evaluations.
-    let line = |label: String, pairs: [[f64; 2]; 7], secs: f64, evals: f64| {
+    let line = |label: String, pairs: [[f64; 2]; 8], secs: f64, evals: f64| {
         let mut l = label;
         for (i, [a, b]) in pairs.iter().enumerate() {
             let w = if i < 3 { 7 } else { 6 };
@@ -351,6 +367,7 @@ pub fn report(
             r.yaw_deg,
             r.pitch_deg,
             r.roll_deg,
+            r.focal_pct,
             r.landmarks_px,
         ]
     };
@@ -364,7 +381,7 @@ pub fn report(
         ));
     })?;
     let n = rows.len().max(1) as f64;
-    let mut mean = [[0.0; 2]; 7];
+    let mut mean = [[0.0; 2]; 8];
     for r in &rows {
         for (m, p) in mean.iter_mut().zip(pairs(r)) {
             m[0] += p[0] / n;
@@ -400,6 +417,13 @@ pub fn report(
         paired(&|r| r.shape_mm),
         paired(&|r| r.face_mm),
         paired(&|r| r.visible_mm)
+    ));
+    let mean_of = |f: &dyn Fn(&Row) -> f64| rows.iter().map(f).sum::<f64>() / n;
+    out(format!(
+        "whole mesh after a similarity alignment (a photo cannot tell the face's size): {:.2} / {:.2} mm, full − landmark-only {}",
+        mean_of(&|r| r.scaled_mm[0]),
+        mean_of(&|r| r.scaled_mm[1]),
+        paired(&|r| r.scaled_mm)
     ));
     let mut backends = vec![crate::gpu::Backend::Cpu];
     if crate::gpu::context().is_some() {
