@@ -37,8 +37,10 @@ fn harness(mut v: Viewer) -> Harness<'static, Viewer> {
 }
 
 /// Lenient enough for a different software rasterizer; strict enough to see a moved slider.
+/// The same lavapipe on another CPU (snapshots written on an AMD EPYC, run on an Intel Xeon)
+/// differs by up to 2 (egui_kittest's colour distance) on up to 900 pixels of these images.
 fn options() -> SnapshotOptions {
-    SnapshotOptions::new().threshold(1.0).max_failed_pixels(200)
+    SnapshotOptions::new().threshold(3.0).max_failed_pixels(200)
 }
 
 fn differing_pixels(a: &image::RgbaImage, b: &image::RgbaImage) -> usize {
