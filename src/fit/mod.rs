@@ -1,8 +1,9 @@
 //! Fitting a model to a photo (analysis by synthesis, paper §5): `face` (the model as rendered),
-//! `crop` (the fitting image), `init` (pose from landmarks), `posterior`, `proposals`, `chain`
+//! `crop` (the fitting image), `background` (the pixels its background histogram counts), `init` (pose from landmarks), `posterior`, `proposals`, `chain`
 //! (Metropolis–Hastings with landmark-filtered delayed acceptance), `run` (one photo), `folder`
 //! (what a fit writes) and `result` (the fit folder the viewer reads).
 
+pub mod background;
 pub mod batch;
 pub mod chain;
 pub mod crop;

@@ -328,7 +328,10 @@ pub fn fit(
     let points: Vec<[f64; 2]> = used.iter().map(|(_, p, _)| *p).collect();
     let crop = Crop::around(&points, o.face_px, o.size);
     let image = crop.resample(photo);
-    let target = Arc::new(Target::new(&image));
+    let in_crop: Vec<[f64; 2]> = points.iter().map(|p| crop.to_crop(*p)).collect();
+    let (cw, ch) = image.dimensions();
+    let outside = super::background::outside_face(&in_crop, cw as usize, ch as usize);
+    let target = Arc::new(Target::with_background(&image, &outside));
     let lm: Vec<Landmark2d> = used
         .iter()
         .map(|(id, p, v)| Landmark2d {

@@ -109,6 +109,28 @@ impl Target {
         }
     }
 
+    /// As `new`, the background histogram counting only the pixels where `counted` is true (the
+    /// photo's background rather than the face: `fit::background`), with one pseudo-count per
+    /// bin so a face colour the background lacks has a finite density. With fewer than a tenth
+    /// of the pixels counted, every pixel counts.
+    pub fn with_background(photo: &RgbImage, counted: &[bool]) -> Self {
+        let mut t = Target::new(photo);
+        if counted.len() != t.colors.len()
+            || counted.iter().filter(|&&c| c).count() * 10 < counted.len()
+        {
+            return t;
+        }
+        let kept: Vec<[f32; 3]> = t
+            .colors
+            .iter()
+            .zip(counted)
+            .filter_map(|(c, &k)| k.then_some(*c))
+            .collect();
+        t.background = background_log_density_of(&kept, &t.colors, 1.0);
+        t.background_sum = t.background.iter().map(|&v| v as f64).sum();
+        t
+    }
+
     pub fn pixels(&self) -> usize {
         self.colors.len()
     }
@@ -121,16 +143,22 @@ fn bin(v: f32) -> usize {
 /// ln of the RGB-histogram density (count / (N · bin volume)) at each colour. Every colour lies
 /// in a bin it fills itself, so no density is 0.
 pub fn background_log_density(colors: &[[f32; 3]]) -> Vec<f32> {
-    let mut counts = vec![0u32; BINS * BINS * BINS];
+    background_log_density_of(colors, colors, 0.0)
+}
+
+/// ln of the density at each of `at` of the histogram of `sample` with `prior` pseudo-counts
+/// per bin.
+fn background_log_density_of(sample: &[[f32; 3]], at: &[[f32; 3]], prior: f64) -> Vec<f32> {
+    let bins = BINS * BINS * BINS;
+    let mut counts = vec![0u32; bins];
     let index = |c: &[f32; 3]| (bin(c[0]) * BINS + bin(c[1])) * BINS + bin(c[2]);
-    for c in colors {
+    for c in sample {
         counts[index(c)] += 1;
     }
     let volume = (1.0 / BINS as f64).powi(3);
-    let n = colors.len() as f64;
-    colors
-        .iter()
-        .map(|c| (counts[index(c)] as f64 / (n * volume)).ln() as f32)
+    let n = sample.len() as f64 + prior * bins as f64;
+    at.iter()
+        .map(|c| ((counts[index(c)] as f64 + prior) / (n * volume)).ln() as f32)
         .collect()
 }
 
@@ -143,6 +171,45 @@ pub fn landmark(fitted: [f64; 2], target: [f64; 2], sigma: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A photo a quarter skin (the face) and three quarters sky: counting only the sky, a skin
+    /// pixel has the pseudo-count's density and a sky pixel nearly all of the histogram's mass.
+    #[test]
+    fn background_from_the_counted_pixels_only() {
+        let (w, h) = (40u32, 40u32);
+        let face = |x: u32, y: u32| x < 20 && y < 20;
+        let photo = RgbImage::from_fn(w, h, |x, y| {
+            image::Rgb(if face(x, y) {
+                [200, 150, 120]
+            } else {
+                [40, 90, 220]
+            })
+        });
+        let counted: Vec<bool> = (0..w * h).map(|i| !face(i % w, i / w)).collect();
+        let t = Target::with_background(&photo, &counted);
+        let bins = (BINS * BINS * BINS) as f64;
+        let volume = 1.0 / bins;
+        let n = 1200.0 + bins;
+        let skin = (1.0 / (n * volume)).ln();
+        let sky = (1201.0 / (n * volume)).ln();
+        assert!(
+            (t.background[0] as f64 - skin).abs() < 1e-4,
+            "{} vs {skin}",
+            t.background[0]
+        );
+        assert!((t.background[(w * h - 1) as usize] as f64 - sky).abs() < 1e-4);
+        let sum = 400.0 * skin + 1200.0 * sky;
+        assert!((t.background_sum - sum).abs() < 1e-2 * sum.abs());
+        // Counting every pixel, skin is a quarter of the photo and far denser than that.
+        let all = Target::new(&photo);
+        assert!(all.background[0] > t.background[0] + 5.0);
+        // Too few counted pixels: every pixel counts.
+        let few: Vec<bool> = (0..w * h).map(|i| i < 100).collect();
+        assert_eq!(
+            Target::with_background(&photo, &few).background,
+            all.background
+        );
+    }
 
     #[test]
     fn normalisers_integrate_to_one() {
