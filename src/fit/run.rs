@@ -334,9 +334,10 @@ pub fn fit(
     let target = Arc::new(Target::with_background(&image, &outside));
     let lm: Vec<Landmark2d> = used
         .iter()
-        .map(|(id, p, v)| Landmark2d {
+        .zip(&in_crop)
+        .map(|((id, _, v), q)| Landmark2d {
             id: id.clone(),
-            target: crop.to_crop(*p),
+            target: *q,
             vertex: *v,
         })
         .collect();

@@ -93,12 +93,31 @@ pub struct Target {
 
 impl Target {
     pub fn new(photo: &RgbImage) -> Self {
+        Target::with_background(photo, &[])
+    }
+
+    /// As `new`, the background histogram counting only the pixels where `counted` is true (the
+    /// photo's background rather than the face: `fit::background`), with one pseudo-count per
+    /// bin so a face colour the background lacks has a finite density. With fewer than a tenth
+    /// of the pixels counted (or `counted` not one per pixel), every pixel counts, no pseudo-count.
+    pub fn with_background(photo: &RgbImage, counted: &[bool]) -> Self {
         let (width, height) = photo.dimensions();
         let colors: Vec<[f32; 3]> = photo
             .pixels()
             .map(|p| p.0.map(|v| v as f32 / 255.0))
             .collect();
-        let background = background_log_density(&colors);
+        let enough = counted.len() == colors.len()
+            && counted.iter().filter(|&&c| c).count() * 10 >= counted.len();
+        let background = if enough {
+            let kept: Vec<[f32; 3]> = colors
+                .iter()
+                .zip(counted)
+                .filter_map(|(c, &k)| k.then_some(*c))
+                .collect();
+            background_log_density_of(&kept, &colors, 1.0)
+        } else {
+            background_log_density(&colors)
+        };
         let background_sum = background.iter().map(|&v| v as f64).sum();
         Target {
             width,
@@ -107,28 +126,6 @@ impl Target {
             background,
             background_sum,
         }
-    }
-
-    /// As `new`, the background histogram counting only the pixels where `counted` is true (the
-    /// photo's background rather than the face: `fit::background`), with one pseudo-count per
-    /// bin so a face colour the background lacks has a finite density. With fewer than a tenth
-    /// of the pixels counted, every pixel counts.
-    pub fn with_background(photo: &RgbImage, counted: &[bool]) -> Self {
-        let mut t = Target::new(photo);
-        if counted.len() != t.colors.len()
-            || counted.iter().filter(|&&c| c).count() * 10 < counted.len()
-        {
-            return t;
-        }
-        let kept: Vec<[f32; 3]> = t
-            .colors
-            .iter()
-            .zip(counted)
-            .filter_map(|(c, &k)| k.then_some(*c))
-            .collect();
-        t.background = background_log_density_of(&kept, &t.colors, 1.0);
-        t.background_sum = t.background.iter().map(|&v| v as f64).sum();
-        t
     }
 
     pub fn pixels(&self) -> usize {
