@@ -213,3 +213,45 @@ fn line_landmarks_pin_the_reference_line_to_the_target_line() {
         "lines did not help: {with} mm with, {without} mm without"
     );
 }
+
+#[test]
+fn gauss_newton_levels_recover_the_sliding_that_the_surface_cannot_see() {
+    // On a nearly flat face the x/y part of a deformation slides the surface along itself: the
+    // distance term has no curvature there, only the regulariser has, and plain L-BFGS leaves most
+    // of it where the first, strongly regularised levels put it. Both run the paper's schedule
+    // down to 1e-6, where the Gauss–Newton levels are not held back by the floor.
+    let gp = model();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+    let truth = gp.warp(&gp.sample(&mut rng));
+    let ids = [0, 29, 870, 899, 465];
+    let ref_lms = landmarks_at(&gp.reference, &ids);
+    let tgt_lms = landmarks_at(&truth, &ids);
+    let error = |gauss_newton: bool| {
+        let r = register(
+            &Input {
+                model: &gp,
+                reference_landmarks: &ref_lms,
+                target: &truth,
+                target_landmarks: &tgt_lms,
+                lines: None,
+            },
+            &Options {
+                hole_distance: 0.0,
+                gauss_newton,
+                levels: facemorph::register::schedule::default_levels(),
+                ..Options::default()
+            },
+        )
+        .unwrap();
+        r.mesh
+            .positions
+            .iter()
+            .zip(&truth.positions)
+            .map(|(a, b)| facemorph::vec3::dist(*a, *b))
+            .sum::<f64>()
+            / truth.positions.len() as f64
+    };
+    let (gn, plain) = (error(true), error(false));
+    eprintln!("correspondence error: Gauss–Newton {gn:.4} mm, plain L-BFGS {plain:.4} mm");
+    assert!(gn < 0.5 * plain, "Gauss–Newton {gn} mm, plain {plain} mm");
+}

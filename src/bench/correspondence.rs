@@ -63,27 +63,23 @@ pub struct Summary {
     pub evaluations_per_iteration: f64,
 }
 
-/// The border treatments the benchmark compares, on the same targets: the defaults (the paper's
-/// 8 mm hole band, model → target), only on-border points dropped, and that with the target →
-/// model term too.
+/// What the benchmark compares, on the same targets: the defaults (the paper's 8 mm hole band,
+/// model → target, plain L-BFGS), only on-border points dropped, that with the target → model
+/// term too, and the defaults with Gauss–Newton-preconditioned levels (`Options::gauss_newton`).
 pub fn terms() -> Vec<(&'static str, register::Options)> {
+    let hole0 = register::Options {
+        hole_distance: 0.0,
+        ..Default::default()
+    };
+    let symmetric = register::Options {
+        symmetric: true,
+        ..hole0.clone()
+    };
     vec![
         ("paper", register::Options::default()),
-        (
-            "hole-0",
-            register::Options {
-                hole_distance: 0.0,
-                ..Default::default()
-            },
-        ),
-        (
-            "symmetric",
-            register::Options {
-                hole_distance: 0.0,
-                symmetric: true,
-                ..Default::default()
-            },
-        ),
+        ("hole-0", hole0),
+        ("symmetric", symmetric),
+        ("gauss-newton", register::Options::gauss_newton()),
     ]
 }
 
@@ -237,7 +233,7 @@ pub fn report(
         .map_err(|e| Error::msg(format!("temporary folder: {e}")))?;
     let header =
         format!(
-        "{:<18} {:<22} {:>6} {:>6} {:>6} | {:>6} {:>6} {:>6} {:>6} | {:>7} {:>6} {:>5} {:>6} {:>6}",
+        "{:<20} {:<22} {:>6} {:>6} {:>6} | {:>6} {:>6} {:>6} {:>6} | {:>7} {:>6} {:>5} {:>6} {:>6}",
         "prior", "target", "mean", "median", "p95", "0-8", "8-16", "16-30", ">30",
         "surface", "s/it", "iters", "ev/it", "scale"
     );
@@ -255,7 +251,7 @@ pub fn report(
         scale: String,
     ) -> String {
         format!(
-            "{:<18} {:<22} {:>6.3} {:>6.3} {:>6.3} | {:>6.3} {:>6.3} {:>6.3} {:>6.3} | {:>7.3} {:>6.3} {:>5} {:>6.2} {:>6}",
+            "{:<20} {:<22} {:>6.3} {:>6.3} {:>6.3} | {:>6.3} {:>6.3} {:>6.3} {:>6.3} | {:>7.3} {:>6.3} {:>5} {:>6.2} {:>6}",
             prior, target, s.mean, s.median, s.p95, bands[0].stats.mean, bands[1].stats.mean,
             bands[2].stats.mean, bands[3].stats.mean, surface, spi, iters, epi, scale
         )

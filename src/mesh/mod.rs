@@ -213,6 +213,16 @@ impl TriangleMesh {
     /// True for vertices on an edge that exactly one triangle uses (holes and the outer rim).
     /// Edges shared by three or more triangles are non-manifold, not boundary.
     pub fn boundary_vertices(&self) -> Vec<bool> {
+        let mut boundary = vec![false; self.positions.len()];
+        for (u, v) in self.boundary_edges() {
+            boundary[u as usize] = true;
+            boundary[v as usize] = true;
+        }
+        boundary
+    }
+
+    /// The edges (smaller vertex first) that exactly one triangle uses.
+    pub fn boundary_edges(&self) -> Vec<(u32, u32)> {
         let mut edges: Vec<(u32, u32)> = Vec::with_capacity(self.triangles.len() * 3);
         for &[a, b, c] in &self.triangles {
             for (u, v) in [(a, b), (b, c), (c, a)] {
@@ -220,7 +230,7 @@ impl TriangleMesh {
             }
         }
         edges.sort_unstable();
-        let mut boundary = vec![false; self.positions.len()];
+        let mut out = Vec::new();
         let mut i = 0;
         while i < edges.len() {
             let mut j = i + 1;
@@ -228,12 +238,11 @@ impl TriangleMesh {
                 j += 1;
             }
             if j - i == 1 {
-                boundary[edges[i].0 as usize] = true;
-                boundary[edges[i].1 as usize] = true;
+                out.push(edges[i]);
             }
             i = j;
         }
-        boundary
+        out
     }
 
     pub fn area(&self) -> f64 {

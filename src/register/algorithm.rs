@@ -4,8 +4,10 @@
 
 use super::lbfgs;
 use super::lines::{closest_on_polyline, Lines};
+use super::mouth::Mouth;
 use super::objective::{evaluate, ModelPoints, Reverse};
-use super::schedule::{default_levels, ibug_landmark_noise, Level};
+use super::precondition::Preconditioner;
+use super::schedule::{default_levels, gauss_newton_levels, ibug_landmark_noise, Level};
 use crate::closest_point::gpu::ClosestPointGpu;
 use crate::closest_point::{ClosestPoints, SurfaceIndex};
 use crate::error::{Error, Result};
@@ -46,7 +48,9 @@ pub struct Options {
     /// distance (mm) of it. Dropping a whole band (the paper's code uses 8 mm) leaves the
     /// reference's own border band without data, and the registration shrinks from it.
     pub hole_distance: f64,
-    /// Reference landmark ids around which hole rejection is off (lips: an open mouth is a hole).
+    /// Reference landmark ids around which hole rejection is off where the target's nearest
+    /// border is its open mouth (`mouth::Mouth`: the loop the target's landmarks of these ids lie
+    /// on).
     pub hole_exempt_landmarks: Vec<String>,
     pub hole_exempt_radius: f64,
     /// At most this many model points in the data term (a fixed random subset; all if fewer).
@@ -62,6 +66,10 @@ pub struct Options {
     /// 0.24, measured with memory 30 carried across levels), at twice the time at 53k vertices;
     /// so it is asked for, not the default.
     pub symmetric: bool,
+    /// Run each level's L-BFGS on Gauss–Newton-preconditioned coefficients
+    /// (`precondition::Preconditioner`), so that the levels converge along the directions that
+    /// slide the model over the target; with `Options::gauss_newton`'s schedule.
+    pub gauss_newton: bool,
 }
 
 impl Default for Options {
@@ -78,6 +86,23 @@ impl Default for Options {
             huber_k: super::huber::K,
             seed: 0,
             symmetric: false,
+            gauss_newton: false,
+        }
+    }
+}
+
+impl Options {
+    /// Gauss–Newton-preconditioned levels down to regularisation 1e-4 (`schedule::FLOOR`).
+    /// Converged levels keep correspondence where the model can follow the target (known-truth
+    /// benchmark at 10k vertices, Gaussian prior of rank 300: 0.55 → 0.44 mm) and hurt it where
+    /// it cannot (the same at 3k vertices and rank 150: 0.76 → 1.00 mm; ICT faces' landmarks,
+    /// Table I 1.26 → 1.30 mm): the paper's unconverged 20 iterations are part of its
+    /// regularisation. So they are asked for, not the default.
+    pub fn gauss_newton() -> Self {
+        Options {
+            levels: gauss_newton_levels(),
+            gauss_newton: true,
+            ..Default::default()
         }
     }
 }
@@ -246,6 +271,12 @@ pub fn register_with_progress(
             })
             .collect()
     };
+    let lips: Vec<[f64; 3]> = pairs
+        .iter()
+        .filter(|(r, _)| opts.hole_exempt_landmarks.contains(&r.id))
+        .map(|(_, t)| apply(&to_ref, t.point))
+        .collect();
+    let mouth = Mouth::find(&target_ref, &lips);
     // The reverse term needs the whole model surface, so then every vertex is a model point and
     // the forward term uses the chosen ones among them.
     let (points, forward): (ModelPoints, Vec<usize>) = if opts.symmetric {
@@ -316,6 +347,7 @@ pub fn register_with_progress(
             .zip(&exempt)
             .map(|(c, &ex)| {
                 let outlier = level.outlier_threshold.is_some_and(|t| c.distance > t);
+                let ex = ex && mouth.is_nearest_border(c.point, c.boundary_distance);
                 let hole = !ex && (c.on_boundary || c.boundary_distance < opts.hole_distance);
                 !outlier && !hole
             })
@@ -333,13 +365,31 @@ pub fn register_with_progress(
         // schedule's 20 iterations are part of its regularisation.
         let lopts = lbfgs::Options {
             max_iterations: level.iterations,
+            preconditioned: opts.gauss_newton,
             ..lbfgs::Options::default()
+        };
+        let pre = if opts.gauss_newton {
+            Some(Preconditioner::new(
+                &points,
+                &forward,
+                &post,
+                &closest,
+                &mask,
+                target.mesh(),
+                level.regularization,
+                opts.huber_k,
+                if opts.symmetric { 0.5 } else { 1.0 },
+            )?)
+        } else {
+            None
         };
         if let Some(r) = reverse.as_mut() {
             r.select(&all, level.outlier_threshold)?;
         }
         let mut failure = None;
-        let out = lbfgs::minimize(beta0, &lopts, |beta| {
+        let z0 = pre.as_ref().map_or(beta0.clone(), |p| p.to_z(&beta0));
+        let out = lbfgs::minimize(z0, &lopts, |z| {
+            let beta = &pre.as_ref().map_or(z.to_vec(), |p| p.to_beta(z));
             match evaluate(
                 &points,
                 &forward,
@@ -351,7 +401,10 @@ pub fn register_with_progress(
                 opts.huber_k,
                 reverse.as_mut(),
             ) {
-                Ok(e) => (e.value, e.grad_beta),
+                Ok(e) => match &pre {
+                    Some(p) => (e.value, p.gradient(&e.grad_beta)),
+                    None => (e.value, e.grad_beta),
+                },
                 Err(e) => {
                     failure = Some(e);
                     (f64::NAN, vec![0.0; beta.len()])
@@ -361,12 +414,13 @@ pub fn register_with_progress(
         if let Some(e) = failure {
             return Err(e);
         }
-        alpha = post.alpha(&out.x);
+        let beta = pre.as_ref().map_or(out.x.clone(), |p| p.to_beta(&out.x));
+        alpha = post.alpha(&beta);
         let e = evaluate(
             &points,
             &forward,
             &post,
-            &out.x,
+            &beta,
             &mask,
             &surface,
             level.regularization,
@@ -389,7 +443,7 @@ pub fn register_with_progress(
             p95_distance: percentile(used, 0.95),
             iterations: out.iterations,
             evaluations: out.evaluations,
-            gradient_norm: out.gradient_norm,
+            gradient_norm: e.grad_beta.iter().map(|g| g * g).sum::<f64>().sqrt(),
             stop: out.stop,
             seconds: tl.elapsed().as_secs_f64(),
         });

@@ -197,17 +197,28 @@ pub struct Batch {
     /// follows extra surface inside the face (eyeballs, the mouth's inside) on raw ones.
     #[arg(long)]
     pub symmetric: bool,
+    /// Gauss–Newton-preconditioned L-BFGS levels down to regularisation 1e-4 instead of the
+    /// paper's plain ones down to 1e-6: closer fits that keep correspondence where the model can
+    /// follow the target (known-truth benchmark at 10k vertices: 0.55 → 0.44 mm) and lose it
+    /// where it cannot (ICT faces' landmarks: 1.26 → 1.30 mm).
+    #[arg(long)]
+    pub gauss_newton: bool,
 }
 
 impl Batch {
     /// Algorithm 1's options with this batch's overrides.
     pub fn options(&self) -> Options {
+        let base = if self.gauss_newton {
+            Options::gauss_newton()
+        } else {
+            Options::default()
+        };
         let mut options = Options {
             align: self.align,
             max_points: self.max_points,
             hole_distance: self.hole_distance,
             symmetric: self.symmetric,
-            ..Default::default()
+            ..base
         };
         for l in &mut options.levels {
             l.iterations = self.iterations;

@@ -23,6 +23,9 @@ pub struct Options {
     /// Sufficient decrease (c₁) and curvature (c₂) constants of the strong Wolfe conditions.
     pub c1: f64,
     pub c2: f64,
+    /// The variables are preconditioned (their Hessian is near I): the first step is −g itself,
+    /// not −g scaled to unit length.
+    pub preconditioned: bool,
 }
 
 impl Default for Options {
@@ -35,6 +38,7 @@ impl Default for Options {
             max_line_search: 20,
             c1: 1e-4,
             c2: 0.9,
+            preconditioned: false,
         }
     }
 }
@@ -266,11 +270,14 @@ pub fn minimize_from(
             }
             alphas.push(a);
         }
+        let first = if opts.preconditioned {
+            1.0
+        } else {
+            1.0 / dot(&g, &g).sqrt().max(1e-300)
+        };
         let gamma = pairs
             .back()
-            .map_or(1.0 / dot(&g, &g).sqrt().max(1e-300), |(s, y, _)| {
-                dot(s, y) / dot(y, y)
-            });
+            .map_or(first, |(s, y, _)| dot(s, y) / dot(y, y));
         for qi in q.iter_mut() {
             *qi *= gamma;
         }

@@ -8,7 +8,9 @@ pub mod expressions;
 pub mod huber;
 pub mod lbfgs;
 pub mod lines;
+pub mod mouth;
 pub mod objective;
+pub mod precondition;
 pub mod schedule;
 pub mod transfer;
 

@@ -16,6 +16,7 @@ use crate::error::Result;
 use crate::gp::posterior::CoefficientPosterior;
 use crate::gp::LowRankGp;
 use crate::mesh::TriangleMesh;
+use faer::Mat;
 use rayon::prelude::*;
 
 /// The model restricted to the vertices the data term uses, basis rows pre-scaled by √λ.
@@ -117,6 +118,23 @@ impl ModelPoints {
                     .sum()
             })
             .collect()
+    }
+}
+
+impl ModelPoints {
+    /// Σ wᵢ aᵢaᵢᵀ (r × r) with aᵢ = nᵢᵀ ∂yᵢ/∂α, for rows (model point i, direction nᵢ, wᵢ).
+    pub fn normal_gram(&self, rows: &[(usize, [f64; 3], f64)]) -> Mat<f64> {
+        let m3 = 3 * self.len();
+        let mut a = Mat::<f64>::zeros(rows.len(), self.rank);
+        for k in 0..self.rank {
+            let col = &self.basis[k * m3..(k + 1) * m3];
+            for (j, &(i, n, w)) in rows.iter().enumerate() {
+                let b = &col[3 * i..3 * i + 3];
+                a[(j, k)] =
+                    w.sqrt() * (n[0] * b[0] as f64 + n[1] * b[1] as f64 + n[2] * b[2] as f64);
+            }
+        }
+        a.transpose() * &a
     }
 }
 

@@ -1,6 +1,6 @@
-//! The schedule of Algorithm 1 and its defaults (from the paper's code): regularisation weights
-//! decrease level by level, and from the fourth level on points farther than a threshold from the
-//! target are dropped as outliers.
+//! The schedule of Algorithm 1 (from the paper's code): regularisation weights decrease level by
+//! level, and from the fourth level on points farther than a threshold from the target are dropped
+//! as outliers.
 
 use serde::{Deserialize, Serialize};
 
@@ -13,6 +13,26 @@ pub struct Level {
     pub iterations: usize,
 }
 
+/// The lowest regularisation of the Gauss–Newton schedule. The paper's last two levels (1e-5,
+/// 1e-6) were never reached by its L-BFGS in 20 iterations, which stopped far from their minima;
+/// the Gauss–Newton-preconditioned levels reach them, and there the surface term overrides the
+/// landmarks (james, Table I: 1.26 → 2.81 mm, though 0.16 mm from the scan). At 1e-4 they keep
+/// the landmarks (1.26) and the scan distance improves (0.27 → 0.26 mm).
+pub const FLOOR: f64 = 1e-4;
+
+/// The schedule of Gauss–Newton-preconditioned levels: the paper's levels and outlier
+/// thresholds, regularisation floored at `FLOOR`.
+pub fn gauss_newton_levels() -> Vec<Level> {
+    default_levels()
+        .into_iter()
+        .map(|l| Level {
+            regularization: l.regularization.max(FLOOR),
+            ..l
+        })
+        .collect()
+}
+
+/// The paper's schedule: 1 … 1e-6, outlier thresholds 4, 2, 1 mm in the last three levels.
 pub fn default_levels() -> Vec<Level> {
     [
         (1.0, None),
