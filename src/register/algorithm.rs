@@ -2,9 +2,9 @@
 //! schedule of L-BFGS levels with decreasing regularisation, outlier and hole rejection, and
 //! line-landmark posteriors recomputed before every level.
 
+use super::borders::Rim;
 use super::lbfgs;
 use super::lines::{closest_on_polyline, Lines};
-use super::mouth::Mouth;
 use super::objective::{evaluate, ModelPoints, Reverse};
 use super::precondition::Preconditioner;
 use super::schedule::{default_levels, gauss_newton_levels, ibug_landmark_noise, Level};
@@ -45,12 +45,13 @@ pub struct Options {
     /// Noise (mm²) of line-landmark observations.
     pub line_noise: f64,
     /// Drop model points whose closest target point lies on the target's border, or within this
-    /// distance (mm) of it. Dropping a whole band (the paper's code uses 8 mm) leaves the
-    /// reference's own border band without data, and the registration shrinks from it.
+    /// distance (mm) of a hole (the paper's code uses 8 mm, at the outer rim too: that leaves the
+    /// reference's own border band without data, and the registration shrinks from it; see
+    /// `borders`).
     pub hole_distance: f64,
     /// Reference landmark ids around which hole rejection is off where the target's nearest
-    /// border is its open mouth (`mouth::Mouth`: the loop the target's landmarks of these ids lie
-    /// on).
+    /// border is its open mouth (`borders::Rim::mouth`: the loop the target's landmarks of these
+    /// ids lie on).
     pub hole_exempt_landmarks: Vec<String>,
     pub hole_exempt_radius: f64,
     /// At most this many model points in the data term (a fixed random subset; all if fewer).
@@ -276,7 +277,8 @@ pub fn register_with_progress(
         .filter(|(r, _)| opts.hole_exempt_landmarks.contains(&r.id))
         .map(|(_, t)| apply(&to_ref, t.point))
         .collect();
-    let mouth = Mouth::find(&target_ref, &lips);
+    let mouth = Rim::mouth(&target_ref, &lips);
+    let outer = Rim::outer(&target_ref);
     // The reverse term needs the whole model surface, so then every vertex is a model point and
     // the forward term uses the chosen ones among them.
     let (points, forward): (ModelPoints, Vec<usize>) = if opts.symmetric {
@@ -348,7 +350,13 @@ pub fn register_with_progress(
             .map(|(c, &ex)| {
                 let outlier = level.outlier_threshold.is_some_and(|t| c.distance > t);
                 let ex = ex && mouth.is_nearest_border(c.point, c.boundary_distance);
-                let hole = !ex && (c.on_boundary || c.boundary_distance < opts.hole_distance);
+                // The band is for holes; at the outer rim only points on it are dropped.
+                let band = if outer.is_nearest_border(c.point, c.boundary_distance) {
+                    0.0
+                } else {
+                    opts.hole_distance
+                };
+                let hole = !ex && (c.on_boundary || c.boundary_distance < band);
                 !outlier && !hole
             })
             .collect();

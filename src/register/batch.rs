@@ -181,9 +181,10 @@ pub struct Batch {
     #[arg(long, default_value_t = 20, allow_negative_numbers = true)]
     pub iterations: usize,
     /// Drop model points whose closest target point is on a hole or border of the target, or
-    /// within this distance (mm) of it (the paper's 8 mm). 0 keeps the band: better dense
-    /// correspondence at the border on the known-truth benchmark (0.50 against 0.55 mm), worse
-    /// landmarks on the cropped ICT faces (Table I 1.33 against 1.26 mm).
+    /// within this distance (mm) of a hole (the paper's 8 mm; at the outer rim only points on it
+    /// are dropped). 0 keeps the band around holes too: better dense correspondence on the
+    /// known-truth benchmark (0.49 against 0.51 mm), worse landmarks on the ICT faces, whose eye
+    /// openings are holes (Table I 1.33 against 1.26 mm).
     #[arg(long, default_value_t = 8.0, value_parser = non_negative, allow_negative_numbers = true)]
     pub hole_distance: f64,
     /// Skip the comparison pictures.

@@ -4,11 +4,11 @@
 
 pub mod algorithm;
 pub mod batch;
+pub mod borders;
 pub mod expressions;
 pub mod huber;
 pub mod lbfgs;
 pub mod lines;
-pub mod mouth;
 pub mod objective;
 pub mod precondition;
 pub mod schedule;

@@ -1,9 +1,14 @@
-//! The open mouth: hole rejection keeps the lips in the data term only where the target's hole is
-//! the mouth. An open mouth is a hole in a scan, and dropping the lips' points there would let the
-//! closed-mouth reference's lips float; but a scan hole that merely lies near the lips (a beard, a
-//! hole cut under the lower lip) is a hole like any other, and keeping the points around it pulls
-//! the chin onto its rim (known-truth benchmark, a 6 mm hole under the lip: 0.25 → 0.88 mm mean
-//! correspondence error). The mouth is the boundary loop of the target that a lip landmark lies on.
+//! Which border of the target a closest point is near, for hole rejection. Its boundary loops are
+//! the outer rim (the longest loop), the open mouth (the loop a lip landmark lies on) and holes.
+//!
+//! - Near the outer rim only points whose closest point is *on* it are dropped: dropping the
+//!   paper's 8 mm band there leaves the reference's own border band without data, and the
+//!   registration shrinks from it (known-truth benchmark: 0.546 → 0.510 mm mean error).
+//! - Near the open mouth nothing around the lips is dropped: dropping them would let the
+//!   closed-mouth reference's lips float.
+//! - Near any other hole the band is dropped, also near the lips: a scan hole that merely lies
+//!   near them (a beard, a hole cut under the lower lip) kept its points before, and they pulled
+//!   the chin onto its rim (a 6 mm hole under the lip: 0.25 → 0.88 mm mean error).
 
 use crate::mesh::TriangleMesh;
 use crate::vec3::dist;
@@ -39,33 +44,47 @@ pub fn boundary_loops(mesh: &TriangleMesh) -> Vec<Vec<u32>> {
     by_root.into_values().collect()
 }
 
-/// The rim of the target's open mouth (empty for a closed one).
-pub struct Mouth {
+/// Some of the target's boundary loops.
+pub struct Rim {
     rim: Vec<[f64; 3]>,
     /// Tolerance of the interpolated boundary distance: about one edge of the target.
     slack: f64,
 }
 
-impl Mouth {
-    /// The loops within `ON_LOOP` of any of `lips` (target lip landmarks, in the mesh's frame).
-    pub fn find(mesh: &TriangleMesh, lips: &[[f64; 3]]) -> Mouth {
-        let rim = boundary_loops(mesh)
-            .into_iter()
-            .filter(|l| {
-                l.iter().any(|&v| {
-                    lips.iter()
-                        .any(|p| dist(*p, mesh.positions[v as usize]) < ON_LOOP)
-                })
-            })
-            .flatten()
-            .map(|v| mesh.positions[v as usize])
-            .collect();
-        let slack = (2.0 * mesh.area() / mesh.triangles.len().max(1) as f64).sqrt();
-        Mouth { rim, slack }
+impl Rim {
+    fn of(mesh: &TriangleMesh, loops: impl IntoIterator<Item = Vec<u32>>) -> Rim {
+        Rim {
+            rim: loops
+                .into_iter()
+                .flatten()
+                .map(|v| mesh.positions[v as usize])
+                .collect(),
+            slack: (2.0 * mesh.area() / mesh.triangles.len().max(1) as f64).sqrt(),
+        }
     }
 
-    pub fn is_open(&self) -> bool {
-        !self.rim.is_empty()
+    /// The open mouth: the loops within `ON_LOOP` of any of `lips` (target lip landmarks, in the
+    /// mesh's frame). Empty for a closed mouth.
+    pub fn mouth(mesh: &TriangleMesh, lips: &[[f64; 3]]) -> Rim {
+        let loops = boundary_loops(mesh).into_iter().filter(|l| {
+            l.iter().any(|&v| {
+                lips.iter()
+                    .any(|p| dist(*p, mesh.positions[v as usize]) < ON_LOOP)
+            })
+        });
+        Rim::of(mesh, loops)
+    }
+
+    /// The outer rim: the loop with the most vertices.
+    pub fn outer(mesh: &TriangleMesh) -> Rim {
+        Rim::of(
+            mesh,
+            boundary_loops(mesh).into_iter().max_by_key(|l| l.len()),
+        )
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.rim.is_empty()
     }
 
     /// Whether the border nearest to a target point `boundary_distance` from its nearest border
@@ -103,12 +122,12 @@ mod tests {
     }
 
     #[test]
-    fn the_mouth_is_the_loop_a_lip_landmark_lies_on() {
+    fn the_mouth_is_the_loop_a_lip_landmark_lies_on_and_the_rim_the_longest() {
         let m = holed_grid();
         let loops = boundary_loops(&m);
         assert_eq!(loops.len(), 3, "outer rim and two holes");
-        let mouth = Mouth::find(&m, &[[8.0, 17.6, 0.0]]);
-        assert!(mouth.is_open());
+        let mouth = Rim::mouth(&m, &[[8.0, 17.6, 0.0]]);
+        assert!(!mouth.is_empty());
         assert!(mouth
             .rim
             .iter()
@@ -120,6 +139,11 @@ mod tests {
         assert!(!mouth.is_nearest_border([20.0, 12.0, 0.0], 0.0));
         assert!(!mouth.is_nearest_border([8.0, 2.0, 0.0], 2.0));
         // Lips far from every loop: a closed mouth, nothing exempt.
-        assert!(!Mouth::find(&m, &[[14.0, 24.0, 0.0]]).is_open());
+        assert!(Rim::mouth(&m, &[[14.0, 24.0, 0.0]]).is_empty());
+        // The outer rim is the longest loop: points on the grid's edge, not the holes'.
+        let outer = Rim::outer(&m);
+        assert!(outer.is_nearest_border([0.0, 15.0, 0.0], 0.0));
+        assert!(outer.is_nearest_border([2.0, 15.0, 0.0], 2.0));
+        assert!(!outer.is_nearest_border([8.0, 12.0, 0.0], 0.0));
     }
 }
