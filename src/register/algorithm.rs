@@ -95,7 +95,7 @@ impl Default for Options {
 impl Options {
     /// Gauss–Newton-preconditioned levels down to regularisation 1e-4 (`schedule::FLOOR`).
     /// Converged levels keep correspondence where the model can follow the target (known-truth
-    /// benchmark at 10k vertices, Gaussian prior of rank 300: 0.55 → 0.44 mm) and hurt it where
+    /// benchmark at 10k vertices, Gaussian prior of rank 300: 0.51 → 0.37 mm) and hurt it where
     /// it cannot (the same at 3k vertices and rank 150: 0.76 → 1.00 mm; ICT faces' landmarks,
     /// Table I 1.26 → 1.30 mm): the paper's unconverged 20 iterations are part of its
     /// regularisation. So they are asked for, not the default.

@@ -200,7 +200,7 @@ pub struct Batch {
     pub symmetric: bool,
     /// Gauss–Newton-preconditioned L-BFGS levels down to regularisation 1e-4 instead of the
     /// paper's plain ones down to 1e-6: closer fits that keep correspondence where the model can
-    /// follow the target (known-truth benchmark at 10k vertices: 0.55 → 0.44 mm) and lose it
+    /// follow the target (known-truth benchmark at 10k vertices: 0.51 → 0.37 mm) and lose it
     /// where it cannot (ICT faces' landmarks: 1.26 → 1.30 mm).
     #[arg(long)]
     pub gauss_newton: bool,
