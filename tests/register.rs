@@ -26,6 +26,31 @@ fn model() -> LowRankGp {
     .0
 }
 
+/// Algorithm 1 from the reference landmarks to the target's of the same ids.
+fn register_to(
+    gp: &LowRankGp,
+    ref_lms: &[Landmark],
+    target: &facemorph::mesh::TriangleMesh,
+    tgt_lms: &[Landmark],
+    lines: Option<(
+        &std::collections::BTreeMap<String, Vec<u32>>,
+        &facemorph::register::lines::Lines,
+    )>,
+    opts: &Options,
+) -> facemorph::register::Registration {
+    register(
+        &Input {
+            model: gp,
+            reference_landmarks: ref_lms,
+            target,
+            target_landmarks: tgt_lms,
+            lines,
+        },
+        opts,
+    )
+    .unwrap()
+}
+
 fn landmarks_at(mesh: &facemorph::mesh::TriangleMesh, ids: &[usize]) -> Vec<Landmark> {
     ids.iter()
         .map(|&v| Landmark {
@@ -57,17 +82,7 @@ fn recovers_a_sample_of_its_own_prior_under_a_similarity() {
         hole_distance: 0.0,
         ..Options::default()
     };
-    let r = register(
-        &Input {
-            model: &gp,
-            reference_landmarks: &ref_lms,
-            target: &target,
-            target_landmarks: &tgt_lms,
-            lines: None,
-        },
-        &opts,
-    )
-    .unwrap();
+    let r = register_to(&gp, &ref_lms, &target, &tgt_lms, None, &opts);
     let mean_dist = r.distances.iter().sum::<f64>() / r.distances.len() as f64;
     assert!(
         mean_dist < 0.01,
@@ -109,20 +124,17 @@ fn drops_holes_and_outlier_spikes() {
     let ids = [0, 29, 870, 899, 465, 300, 610];
     let ref_lms = landmarks_at(&gp.reference, &ids);
     let tgt_lms = landmarks_at(&truth, &ids);
-    let r = register(
-        &Input {
-            model: &gp,
-            reference_landmarks: &ref_lms,
-            target: &target,
-            target_landmarks: &tgt_lms,
-            lines: None,
-        },
+    let r = register_to(
+        &gp,
+        &ref_lms,
+        &target,
+        &tgt_lms,
+        None,
         &Options {
             hole_distance: 3.0,
             ..Options::default()
         },
-    )
-    .unwrap();
+    );
     // Distance of each registered vertex to the true (complete, spike-free) surface.
     let truth_surface = facemorph::closest_point::SurfaceIndex::new(&truth).unwrap();
     let err: Vec<f64> = truth_surface
@@ -182,17 +194,7 @@ fn line_landmarks_pin_the_reference_line_to_the_target_line() {
         ..Options::default()
     };
     let line_error = |lines| {
-        let r = register(
-            &Input {
-                model: &gp,
-                reference_landmarks: &ref_lms,
-                target: &truth,
-                target_landmarks: &tgt_lms,
-                lines,
-            },
-            &opts,
-        )
-        .unwrap();
+        let r = register_to(&gp, &ref_lms, &truth, &tgt_lms, lines, &opts);
         row.iter()
             .map(|&v| {
                 let p = r.mesh.positions[v as usize];
@@ -227,22 +229,19 @@ fn gauss_newton_levels_recover_the_sliding_that_the_surface_cannot_see() {
     let ref_lms = landmarks_at(&gp.reference, &ids);
     let tgt_lms = landmarks_at(&truth, &ids);
     let error = |gauss_newton: bool| {
-        let r = register(
-            &Input {
-                model: &gp,
-                reference_landmarks: &ref_lms,
-                target: &truth,
-                target_landmarks: &tgt_lms,
-                lines: None,
-            },
+        let r = register_to(
+            &gp,
+            &ref_lms,
+            &truth,
+            &tgt_lms,
+            None,
             &Options {
                 hole_distance: 0.0,
                 gauss_newton,
                 levels: facemorph::register::schedule::default_levels(),
                 ..Options::default()
             },
-        )
-        .unwrap();
+        );
         r.mesh
             .positions
             .iter()

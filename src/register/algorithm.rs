@@ -2,7 +2,7 @@
 //! schedule of L-BFGS levels with decreasing regularisation, outlier and hole rejection, and
 //! line-landmark posteriors recomputed before every level.
 
-use super::borders::Rim;
+use super::borders::Borders;
 use super::lbfgs;
 use super::lines::{closest_on_polyline, Lines};
 use super::objective::{evaluate, ModelPoints, Reverse};
@@ -50,7 +50,7 @@ pub struct Options {
     /// `borders`).
     pub hole_distance: f64,
     /// Reference landmark ids around which hole rejection is off where the target's nearest
-    /// border is its open mouth (`borders::Rim::mouth`: the loop the target's landmarks of these
+    /// border is its open mouth (`borders::Borders`: the loop the target's landmarks of these
     /// ids lie on).
     pub hole_exempt_landmarks: Vec<String>,
     pub hole_exempt_radius: f64,
@@ -277,8 +277,7 @@ pub fn register_with_progress(
         .filter(|(r, _)| opts.hole_exempt_landmarks.contains(&r.id))
         .map(|(_, t)| apply(&to_ref, t.point))
         .collect();
-    let mouth = Rim::mouth(&target_ref, &lips);
-    let outer = Rim::outer(&target_ref);
+    let borders = Borders::find(&target_ref, &lips);
     // The reverse term needs the whole model surface, so then every vertex is a model point and
     // the forward term uses the chosen ones among them.
     let (points, forward): (ModelPoints, Vec<usize>) = if opts.symmetric {
@@ -349,14 +348,18 @@ pub fn register_with_progress(
             .zip(&exempt)
             .map(|(c, &ex)| {
                 let outlier = level.outlier_threshold.is_some_and(|t| c.distance > t);
-                let ex = ex && mouth.is_nearest_border(c.point, c.boundary_distance);
-                // The band is for holes; at the outer rim only points on it are dropped.
-                let band = if outer.is_nearest_border(c.point, c.boundary_distance) {
-                    0.0
-                } else {
-                    opts.hole_distance
-                };
-                let hole = !ex && (c.on_boundary || c.boundary_distance < band);
+                // Near a border, which one: the lips keep their points at the open mouth, and the
+                // band is for holes (at the outer rim only points on it are dropped).
+                let ex = ex
+                    && borders
+                        .mouth
+                        .is_nearest_border(c.point, c.boundary_distance);
+                let hole = !ex
+                    && (c.on_boundary
+                        || (c.boundary_distance < opts.hole_distance
+                            && !borders
+                                .outer
+                                .is_nearest_border(c.point, c.boundary_distance)));
                 !outlier && !hole
             })
             .collect();

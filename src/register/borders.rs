@@ -44,6 +44,31 @@ pub fn boundary_loops(mesh: &TriangleMesh) -> Vec<Vec<u32>> {
     by_root.into_values().collect()
 }
 
+/// The target's outer rim and open mouth, from its boundary loops (found once).
+pub struct Borders {
+    /// The loop with the most vertices.
+    pub outer: Rim,
+    /// The loops within `ON_LOOP` of any lip landmark; empty for a closed mouth.
+    pub mouth: Rim,
+}
+
+impl Borders {
+    /// `lips`: the target's lip landmarks, in the mesh's frame.
+    pub fn find(mesh: &TriangleMesh, lips: &[[f64; 3]]) -> Borders {
+        let loops = boundary_loops(mesh);
+        let near_lips = |l: &&Vec<u32>| {
+            l.iter().any(|&v| {
+                lips.iter()
+                    .any(|p| dist(*p, mesh.positions[v as usize]) < ON_LOOP)
+            })
+        };
+        Borders {
+            outer: Rim::of(mesh, loops.iter().max_by_key(|l| l.len())),
+            mouth: Rim::of(mesh, loops.iter().filter(near_lips)),
+        }
+    }
+}
+
 /// Some of the target's boundary loops.
 pub struct Rim {
     rim: Vec<[f64; 3]>,
@@ -52,35 +77,15 @@ pub struct Rim {
 }
 
 impl Rim {
-    fn of(mesh: &TriangleMesh, loops: impl IntoIterator<Item = Vec<u32>>) -> Rim {
+    fn of<'a>(mesh: &TriangleMesh, loops: impl IntoIterator<Item = &'a Vec<u32>>) -> Rim {
         Rim {
             rim: loops
                 .into_iter()
                 .flatten()
-                .map(|v| mesh.positions[v as usize])
+                .map(|&v| mesh.positions[v as usize])
                 .collect(),
             slack: (2.0 * mesh.area() / mesh.triangles.len().max(1) as f64).sqrt(),
         }
-    }
-
-    /// The open mouth: the loops within `ON_LOOP` of any of `lips` (target lip landmarks, in the
-    /// mesh's frame). Empty for a closed mouth.
-    pub fn mouth(mesh: &TriangleMesh, lips: &[[f64; 3]]) -> Rim {
-        let loops = boundary_loops(mesh).into_iter().filter(|l| {
-            l.iter().any(|&v| {
-                lips.iter()
-                    .any(|p| dist(*p, mesh.positions[v as usize]) < ON_LOOP)
-            })
-        });
-        Rim::of(mesh, loops)
-    }
-
-    /// The outer rim: the loop with the most vertices.
-    pub fn outer(mesh: &TriangleMesh) -> Rim {
-        Rim::of(
-            mesh,
-            boundary_loops(mesh).into_iter().max_by_key(|l| l.len()),
-        )
     }
 
     pub fn is_empty(&self) -> bool {
@@ -126,7 +131,7 @@ mod tests {
         let m = holed_grid();
         let loops = boundary_loops(&m);
         assert_eq!(loops.len(), 3, "outer rim and two holes");
-        let mouth = Rim::mouth(&m, &[[8.0, 17.6, 0.0]]);
+        let Borders { outer, mouth } = Borders::find(&m, &[[8.0, 17.6, 0.0]]);
         assert!(!mouth.is_empty());
         assert!(mouth
             .rim
@@ -139,9 +144,8 @@ mod tests {
         assert!(!mouth.is_nearest_border([20.0, 12.0, 0.0], 0.0));
         assert!(!mouth.is_nearest_border([8.0, 2.0, 0.0], 2.0));
         // Lips far from every loop: a closed mouth, nothing exempt.
-        assert!(Rim::mouth(&m, &[[14.0, 24.0, 0.0]]).is_empty());
+        assert!(Borders::find(&m, &[[14.0, 24.0, 0.0]]).mouth.is_empty());
         // The outer rim is the longest loop: points on the grid's edge, not the holes'.
-        let outer = Rim::outer(&m);
         assert!(outer.is_nearest_border([0.0, 15.0, 0.0], 0.0));
         assert!(outer.is_nearest_border([2.0, 15.0, 0.0], 2.0));
         assert!(!outer.is_nearest_border([8.0, 12.0, 0.0], 0.0));
