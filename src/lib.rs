@@ -18,7 +18,7 @@
 //! layer 7: gp
 //! layer 8: register
 //! layer 9: eval datasets model
-//! layer 10: fit
+//! layer 10: fit describe
 //! layer 11: bench
 //! ```
 //!
@@ -29,6 +29,7 @@ pub mod bench;
 pub mod closest_point;
 pub mod datasets;
 pub mod dense;
+pub mod describe;
 pub mod error;
 pub mod eval;
 pub mod fit;
