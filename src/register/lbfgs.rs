@@ -296,6 +296,14 @@ pub fn minimize_from(
             d = g.iter().map(|v| -v / n).collect();
             slope = dot(&g, &d);
         }
+        // With curvature (a preconditioned problem, or learnt pairs) d is a Newton-like step,
+        // whose predicted decrease is about −½gᵀd: below the tolerance there is nothing left to
+        // gain, and a line search there only chases rounding and the kinks of the closest points.
+        if (opts.preconditioned || !pairs.is_empty())
+            && -0.5 * slope <= opts.value_tolerance * fx.abs().max(1e-300)
+        {
+            break Stop::Value;
+        }
         let mut line = Line {
             f: &mut f,
             x: &x,
@@ -501,6 +509,33 @@ mod tests {
             r.value,
             r.iterations
         );
+    }
+
+    #[test]
+    fn a_converged_problem_stops_before_a_line_search_chases_rounding() {
+        // f = 1 + ½‖x‖², its value rounded to 1e-7 (as f32 closest points round a registration's
+        // objective), at a point whose Newton step would gain 5e-10: below the rounding, so every
+        // trial step ties with f(x) and a line search can only fail, after all its evaluations.
+        let f = |x: &[f64]| {
+            let v = 1.0 + 0.5 * dot(x, x);
+            ((v * 1e7).round() / 1e7, x.to_vec())
+        };
+        let x0 = vec![1e-5; 10];
+        let tolerant = Options {
+            preconditioned: true,
+            value_tolerance: 1e-6,
+            ..Options::default()
+        };
+        let r = minimize(x0.clone(), &tolerant, f);
+        assert_eq!((r.stop, r.iterations, r.evaluations), (Stop::Value, 0, 1));
+        // With the default tolerance (below the rounding) it is the line search that gives up.
+        let strict = Options {
+            preconditioned: true,
+            ..Options::default()
+        };
+        let r = minimize(x0, &strict, f);
+        assert_eq!(r.stop, Stop::LineSearch);
+        assert!(r.evaluations > 10, "{} evaluations", r.evaluations);
     }
 
     #[test]
