@@ -221,7 +221,8 @@ fn gauss_newton_levels_recover_the_sliding_that_the_surface_cannot_see() {
     // On a nearly flat face the x/y part of a deformation slides the surface along itself: the
     // distance term has no curvature there, only the regulariser has, and plain L-BFGS leaves most
     // of it where the first, strongly regularised levels put it. Both run the paper's schedule
-    // down to 1e-6, where the Gauss–Newton levels are not held back by the floor.
+    // down to 1e-6 with its landmark weights, where the Gauss–Newton levels are held back by
+    // neither floor.
     let gp = model();
     let mut rng = rand::rngs::StdRng::seed_from_u64(11);
     let truth = gp.warp(&gp.sample(&mut rng));
@@ -238,8 +239,7 @@ fn gauss_newton_levels_recover_the_sliding_that_the_surface_cannot_see() {
             &Options {
                 hole_distance: 0.0,
                 gauss_newton,
-                levels: facemorph::register::schedule::default_levels(),
-                ..Options::default()
+                ..Options::paper()
             },
         );
         r.mesh

@@ -61,11 +61,14 @@ pub struct Summary {
     pub surface: f64,
     pub seconds_per_iteration: f64,
     pub evaluations_per_iteration: f64,
+    pub seconds_per_registration: f64,
+    pub iterations_per_registration: f64,
 }
 
-/// What the benchmark compares, on the same targets: the defaults (the paper's 8 mm hole band,
-/// model → target, plain L-BFGS), only on-border points dropped, that with the target → model
-/// term too, and the defaults with Gauss–Newton-preconditioned levels (`Options::gauss_newton`).
+/// What the benchmark compares, on the same targets: the defaults (Gauss–Newton-preconditioned
+/// levels, landmark floor, the 8 mm band around holes), the paper's optimiser
+/// (`Options::paper`), the defaults with only on-border points dropped, and that with the
+/// target → model term too.
 pub fn terms() -> Vec<(&'static str, register::Options)> {
     let hole0 = register::Options {
         hole_distance: 0.0,
@@ -76,10 +79,10 @@ pub fn terms() -> Vec<(&'static str, register::Options)> {
         ..hole0.clone()
     };
     vec![
-        ("paper", register::Options::default()),
+        ("default", register::Options::default()),
+        ("paper", register::Options::paper()),
         ("hole-0", hole0),
         ("symmetric", symmetric),
-        ("gauss-newton", register::Options::gauss_newton()),
     ]
 }
 
@@ -124,6 +127,8 @@ pub fn summarise<'a>(rows: impl IntoIterator<Item = &'a Row> + Clone) -> Summary
         surface: rows.into_iter().map(|r| r.surface).sum::<f64>() / n,
         seconds_per_iteration: secs / its.max(1) as f64,
         evaluations_per_iteration: evs as f64 / its.max(1) as f64,
+        seconds_per_registration: secs / n,
+        iterations_per_registration: its as f64 / n,
     }
 }
 
@@ -233,9 +238,9 @@ pub fn report(
         .map_err(|e| Error::msg(format!("temporary folder: {e}")))?;
     let header =
         format!(
-        "{:<20} {:<22} {:>6} {:>6} {:>6} | {:>6} {:>6} {:>6} {:>6} | {:>7} {:>6} {:>5} {:>6} {:>6}",
+        "{:<20} {:<22} {:>6} {:>6} {:>6} | {:>6} {:>6} {:>6} {:>6} | {:>7} {:>6} {:>5} {:>6} {:>6} {:>6}",
         "prior", "target", "mean", "median", "p95", "0-8", "8-16", "16-30", ">30",
-        "surface", "s/it", "iters", "ev/it", "scale"
+        "surface", "s", "iters", "s/it", "ev/it", "scale"
     );
     out(header.clone());
     #[allow(clippy::too_many_arguments)]
@@ -245,15 +250,16 @@ pub fn report(
         s: &ErrorStats,
         bands: &[Band],
         surface: f64,
-        spi: f64,
-        iters: String,
+        seconds: f64,
+        iters: f64,
         epi: f64,
         scale: String,
     ) -> String {
         format!(
-            "{:<20} {:<22} {:>6.3} {:>6.3} {:>6.3} | {:>6.3} {:>6.3} {:>6.3} {:>6.3} | {:>7.3} {:>6.3} {:>5} {:>6.2} {:>6}",
+            "{:<20} {:<22} {:>6.3} {:>6.3} {:>6.3} | {:>6.3} {:>6.3} {:>6.3} {:>6.3} | {:>7.3} {:>6.2} {:>5.0} {:>6.3} {:>6.2} {:>6}",
             prior, target, s.mean, s.median, s.p95, bands[0].stats.mean, bands[1].stats.mean,
-            bands[2].stats.mean, bands[3].stats.mean, surface, spi, iters, epi, scale
+            bands[2].stats.mean, bands[3].stats.mean, surface, seconds, iters,
+            seconds / iters.max(1.0), epi, scale
         )
     }
     let rows = run(
@@ -269,8 +275,8 @@ pub fn report(
                 &r.stats,
                 &r.bands,
                 r.surface,
-                r.seconds / r.iterations.max(1) as f64,
-                r.iterations.to_string(),
+                r.seconds,
+                r.iterations as f64,
                 r.evaluations as f64 / r.iterations.max(1) as f64,
                 format!("{:.3}", r.scale),
             ))
@@ -285,8 +291,8 @@ pub fn report(
             &s.stats,
             &s.bands,
             s.surface,
-            s.seconds_per_iteration,
-            String::new(),
+            s.seconds_per_registration,
+            s.iterations_per_registration,
             s.evaluations_per_iteration,
             String::new(),
         ));

@@ -121,6 +121,39 @@ impl LowRankGp {
         (q, mu)
     }
 
+    /// The observations as a least-squares term in the coefficients: W (3L × r) and b with
+    /// ‖Wα − b‖² = Σₗ (uₗ(α) − yₗ)ᵀ Σₗ⁻¹ (uₗ(α) − yₗ), i.e. Q and the residual of the prior mean,
+    /// whitened by each observation's noise.
+    pub fn whitened_observations(&self, obs: &[Observation]) -> Result<(Mat<f64>, Vec<f64>)> {
+        self.check_observations(obs)?;
+        let (mut q, mu) = self.at_observations(obs);
+        let mut b: Vec<f64> = (0..3 * obs.len())
+            .map(|i| obs[i / 3].value[i % 3] - mu[i])
+            .collect();
+        for (l, o) in obs.iter().enumerate() {
+            let s = Mat::<f64>::from_fn(3, 3, |a, c| o.noise[a][c]);
+            let Ok(chol) = s.llt(Side::Lower) else {
+                crate::bail!("observation {l}'s noise covariance is not positive definite");
+            };
+            // Σ = CCᵀ: rows of C⁻¹Q and C⁻¹(y − μ).
+            let mut block = Mat::<f64>::from_fn(3, q.ncols() + 1, |a, k| {
+                if k < q.ncols() {
+                    q[(3 * l + a, k)]
+                } else {
+                    b[3 * l + a]
+                }
+            });
+            chol.L().solve_lower_triangular_in_place(block.as_mut());
+            for a in 0..3 {
+                for k in 0..q.ncols() {
+                    q[(3 * l + a, k)] = block[(a, k)];
+                }
+                b[3 * l + a] = block[(a, q.ncols())];
+            }
+        }
+        Ok((q, b))
+    }
+
     /// Posterior over the coefficients given the observations (see `CoefficientPosterior`).
     pub fn coefficient_posterior(&self, obs: &[Observation]) -> Result<CoefficientPosterior> {
         if obs.is_empty() {

@@ -3,6 +3,7 @@
 //! line-landmark posteriors recomputed before every level.
 
 use super::borders::Borders;
+use super::landmark_term::LandmarkTerm;
 use super::lbfgs;
 use super::lines::{closest_on_polyline, Lines};
 use super::objective::{evaluate, ModelPoints, Reverse};
@@ -69,12 +70,48 @@ pub struct Options {
     pub symmetric: bool,
     /// Run each level's L-BFGS on Gauss–Newton-preconditioned coefficients
     /// (`precondition::Preconditioner`), so that the levels converge along the directions that
-    /// slide the model over the target; with `Options::gauss_newton`'s schedule.
+    /// slide the model over the target; with `schedule::gauss_newton_levels`.
     pub gauss_newton: bool,
+    /// The landmarks' weight against the surface term never falls below this
+    /// (`landmark_term`); 0: the paper's, η at every level.
+    pub landmark_floor: f64,
 }
 
 impl Default for Options {
+    /// Gauss–Newton-preconditioned levels down to regularisation 1e-4 (`schedule::FLOOR`), the
+    /// landmarks' weight floored at 1e-3 (`landmark_term`). Against `Options::paper` on the
+    /// known-truth benchmark at 10k vertices (mean correspondence error, same-extent targets):
+    /// Gaussian prior of rank 300 0.51 → 0.37 mm, face prior 0.64 → 0.59, in 60% of the time;
+    /// real scans and ICT faces closer to the scan and to their landmarks. Where the prior cannot
+    /// represent the target (Gaussian prior of rank 150: the projection of the truth onto it is
+    /// 0.1–0.2 mm off, not 0.02) the converged levels slide further than the paper's
+    /// unconverged ones (0.75 → 0.93 mm).
     fn default() -> Self {
+        Options {
+            levels: gauss_newton_levels(),
+            gauss_newton: true,
+            landmark_floor: LANDMARK_FLOOR,
+            ..Options::paper()
+        }
+    }
+}
+
+/// The default floor of the landmarks' weight: the paper's third level. Their term then weighs
+/// a 1 mm miss of a landmark of unit variance like a mean surface distance of about 0.04 mm (the mean
+/// Huber loss ½d²), so landmarks clearly at odds with the surface still give way.
+pub const LANDMARK_FLOOR: f64 = 1e-3;
+
+/// The relative decrease of a level's objective below which its L-BFGS stops. The closest
+/// points come from f32 arithmetic on the device, so the objective is not smooth below about
+/// 1e-7 relative, and a line search there only chases rounding (the 1e-10 of `lbfgs::Options`
+/// spent a third of the evaluations of converged levels on failed line searches, for nothing:
+/// known-truth errors within 0.001 mm).
+pub const VALUE_TOLERANCE: f64 = 1e-6;
+
+impl Options {
+    /// The paper's Algorithm 1: plain L-BFGS levels (20 iterations) from regularisation 1 to
+    /// 1e-6, the landmarks weighed by the regularisation through the landmark posterior.
+    pub fn paper() -> Self {
         Options {
             align: Align::Similarity,
             levels: default_levels(),
@@ -88,22 +125,7 @@ impl Default for Options {
             seed: 0,
             symmetric: false,
             gauss_newton: false,
-        }
-    }
-}
-
-impl Options {
-    /// Gauss–Newton-preconditioned levels down to regularisation 1e-4 (`schedule::FLOOR`).
-    /// Converged levels keep correspondence where the model can follow the target (known-truth
-    /// benchmark at 10k vertices, Gaussian prior of rank 300: 0.51 → 0.37 mm) and hurt it where
-    /// it cannot (the same at 3k vertices and rank 150: 0.76 → 1.00 mm; ICT faces' landmarks,
-    /// Table I 1.26 → 1.30 mm): the paper's unconverged 20 iterations are part of its
-    /// regularisation. So they are asked for, not the default.
-    pub fn gauss_newton() -> Self {
-        Options {
-            levels: gauss_newton_levels(),
-            gauss_newton: true,
-            ..Default::default()
+            landmark_floor: 0.0,
         }
     }
 }
@@ -339,6 +361,12 @@ pub fn register_with_progress(
             gp.coefficient_posterior(&obs)?
         };
         let beta0 = post.beta_for(&alpha);
+        let c = LandmarkTerm::weight(opts.landmark_floor, level.regularization);
+        let anchor = if c > 0.0 {
+            Some(LandmarkTerm::new(gp, &landmark_obs, &post)?)
+        } else {
+            None
+        };
         // Masks: outliers (beyond the level's threshold) and holes (close to the target boundary).
         let all = points.positions(&post.alpha(&beta0));
         let positions: Vec<[f64; 3]> = forward.iter().map(|&i| all[i]).collect();
@@ -377,6 +405,7 @@ pub fn register_with_progress(
         let lopts = lbfgs::Options {
             max_iterations: level.iterations,
             preconditioned: opts.gauss_newton,
+            value_tolerance: VALUE_TOLERANCE,
             ..lbfgs::Options::default()
         };
         let pre = if opts.gauss_newton {
@@ -390,6 +419,7 @@ pub fn register_with_progress(
                 level.regularization,
                 opts.huber_k,
                 if opts.symmetric { 0.5 } else { 1.0 },
+                anchor.as_ref().map(|a| a.hessian(c)),
             )?)
         } else {
             None
@@ -412,10 +442,15 @@ pub fn register_with_progress(
                 opts.huber_k,
                 reverse.as_mut(),
             ) {
-                Ok(e) => match &pre {
-                    Some(p) => (e.value, p.gradient(&e.grad_beta)),
-                    None => (e.value, e.grad_beta),
-                },
+                Ok(mut e) => {
+                    if let Some(a) = &anchor {
+                        e.value += a.add(beta, c, &mut e.grad_beta);
+                    }
+                    match &pre {
+                        Some(p) => (e.value, p.gradient(&e.grad_beta)),
+                        None => (e.value, e.grad_beta),
+                    }
+                }
                 Err(e) => {
                     failure = Some(e);
                     (f64::NAN, vec![0.0; beta.len()])
@@ -427,7 +462,7 @@ pub fn register_with_progress(
         }
         let beta = pre.as_ref().map_or(out.x.clone(), |p| p.to_beta(&out.x));
         alpha = post.alpha(&beta);
-        let e = evaluate(
+        let mut e = evaluate(
             &points,
             &forward,
             &post,
@@ -438,6 +473,9 @@ pub fn register_with_progress(
             opts.huber_k,
             reverse.as_mut(),
         )?;
+        if let Some(a) = &anchor {
+            a.add(&beta, c, &mut e.grad_beta);
+        }
         let used: Vec<f64> = e
             .closest
             .iter()

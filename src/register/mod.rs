@@ -7,6 +7,7 @@ pub mod batch;
 pub mod borders;
 pub mod expressions;
 pub mod huber;
+pub mod landmark_term;
 pub mod lbfgs;
 pub mod lines;
 pub mod objective;

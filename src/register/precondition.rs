@@ -30,7 +30,8 @@ pub struct Preconditioner {
 
 impl Preconditioner {
     /// H at the closest points `closest` of the forward points `forward` (indices into `points`)
-    /// where `mask` is set; `weight` scales the data term (½ when the reverse term shares it).
+    /// where `mask` is set; `weight` scales the data term (½ when the reverse term shares it);
+    /// `extra` is the Hessian in β of other terms of the level (the landmark term).
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         points: &ModelPoints,
@@ -42,6 +43,7 @@ impl Preconditioner {
         eta: f64,
         k: f64,
         weight: f64,
+        extra: Option<Mat<f64>>,
     ) -> Result<Self> {
         let used = mask.iter().filter(|m| **m).count().max(1);
         // Every stride-th point: the Hessian costs rows × rank², and a preconditioner needs its
@@ -80,6 +82,9 @@ impl Preconditioner {
             }
         }
         let mut h = &l * &h_alpha * &l;
+        if let Some(x) = extra {
+            h += x;
+        }
         for i in 0..r {
             h[(i, i)] += 2.0 * eta;
         }
