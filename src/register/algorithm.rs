@@ -81,7 +81,8 @@ impl Default for Options {
     /// Gauss–Newton-preconditioned levels down to regularisation 1e-4 (`schedule::FLOOR`), the
     /// landmarks' weight floored at 1e-3 (`landmark_term`). Against `Options::paper` on the
     /// known-truth benchmark at 10k vertices (mean correspondence error, same-extent targets):
-    /// Gaussian prior of rank 300 0.51 → 0.37 mm, face prior 0.64 → 0.59, in 60% of the time;
+    /// Gaussian prior of rank 300 0.51 → 0.37 mm, face prior 0.64 → 0.59, in half to three
+    /// quarters of the time;
     /// real scans and ICT faces closer to the scan and to their landmarks. Where the prior cannot
     /// represent the target (Gaussian prior of rank 150: the projection of the truth onto it is
     /// 0.1–0.2 mm off, not 0.02) the converged levels slide further than the paper's
@@ -97,15 +98,15 @@ impl Default for Options {
 }
 
 /// The default floor of the landmarks' weight: the paper's third level. Their term then weighs
-/// a 1 mm miss of a landmark of unit variance like a mean surface distance of about 0.04 mm (the mean
-/// Huber loss ½d²), so landmarks clearly at odds with the surface still give way.
+/// a 1 mm miss of a landmark of unit variance like a mean surface distance of about 0.04 mm
+/// (the mean Huber loss ½d²), so landmarks clearly at odds with the surface still give way.
 pub const LANDMARK_FLOOR: f64 = 1e-3;
 
 /// The relative decrease of a level's objective below which its L-BFGS stops. The closest
 /// points come from f32 arithmetic on the device, so the objective is not smooth below about
-/// 1e-7 relative, and a line search there only chases rounding (the 1e-10 of `lbfgs::Options`
-/// spent a third of the evaluations of converged levels on failed line searches, for nothing:
-/// known-truth errors within 0.001 mm).
+/// 1e-7 relative, and a line search there only chases rounding: with the 1e-10 of
+/// `lbfgs::Options` one known-truth registration (face prior) took 146 evaluations instead of
+/// 25, most of them failed line searches, for the same correspondence to 0.001 mm.
 pub const VALUE_TOLERANCE: f64 = 1e-6;
 
 impl Options {
