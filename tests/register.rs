@@ -239,7 +239,7 @@ fn gauss_newton_levels_recover_the_sliding_that_the_surface_cannot_see() {
             &Options {
                 hole_distance: 0.0,
                 gauss_newton,
-                ..Options::paper()
+                ..Options::default()
             },
         );
         r.mesh

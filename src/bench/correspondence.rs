@@ -65,10 +65,9 @@ pub struct Summary {
     pub iterations_per_registration: f64,
 }
 
-/// What the benchmark compares, on the same targets: the defaults (Gauss–Newton-preconditioned
-/// levels, landmark floor, the 8 mm band around holes), the paper's optimiser
-/// (`Options::paper`), the defaults with only on-border points dropped, and that with the
-/// target → model term too.
+/// What the benchmark compares, on the same targets: the defaults (the paper's optimiser, the
+/// 8 mm band around holes), only on-border points dropped, that with the target → model term too,
+/// and Gauss–Newton-preconditioned levels with the landmark floor (`Options::gauss_newton`).
 pub fn terms() -> Vec<(&'static str, register::Options)> {
     let hole0 = register::Options {
         hole_distance: 0.0,
@@ -79,10 +78,10 @@ pub fn terms() -> Vec<(&'static str, register::Options)> {
         ..hole0.clone()
     };
     vec![
-        ("default", register::Options::default()),
-        ("paper", register::Options::paper()),
+        ("paper", register::Options::default()),
         ("hole-0", hole0),
         ("symmetric", symmetric),
+        ("gauss-newton", register::Options::gauss_newton()),
     ]
 }
 

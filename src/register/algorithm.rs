@@ -78,41 +78,9 @@ pub struct Options {
 }
 
 impl Default for Options {
-    /// Gauss–Newton-preconditioned levels down to regularisation 1e-4 (`schedule::FLOOR`), the
-    /// landmarks' weight floored at 1e-3 (`landmark_term`). Against `Options::paper` on the
-    /// known-truth benchmark at 10k vertices (mean correspondence error, same-extent targets):
-    /// Gaussian prior of rank 300 0.51 → 0.37 mm, face prior 0.64 → 0.59, in half to three
-    /// quarters of the time;
-    /// real scans and ICT faces closer to the scan and to their landmarks. Where the prior cannot
-    /// represent the target (Gaussian prior of rank 150: the projection of the truth onto it is
-    /// 0.1–0.2 mm off, not 0.02) the converged levels slide further than the paper's
-    /// unconverged ones (0.75 → 0.93 mm).
-    fn default() -> Self {
-        Options {
-            levels: gauss_newton_levels(),
-            gauss_newton: true,
-            landmark_floor: LANDMARK_FLOOR,
-            ..Options::paper()
-        }
-    }
-}
-
-/// The default floor of the landmarks' weight: the paper's third level. Their term then weighs
-/// a 1 mm miss of a landmark of unit variance like a mean surface distance of about 0.04 mm
-/// (the mean Huber loss ½d²), so landmarks clearly at odds with the surface still give way.
-pub const LANDMARK_FLOOR: f64 = 1e-3;
-
-/// The relative decrease of a level's objective below which its L-BFGS stops. The closest
-/// points come from f32 arithmetic on the device, so the objective is not smooth below about
-/// 1e-7 relative, and a line search there only chases rounding: with the 1e-10 of
-/// `lbfgs::Options` one known-truth registration (face prior) took 146 evaluations instead of
-/// 25, most of them failed line searches, for the same correspondence to 0.001 mm.
-pub const VALUE_TOLERANCE: f64 = 1e-6;
-
-impl Options {
     /// The paper's Algorithm 1: plain L-BFGS levels (20 iterations) from regularisation 1 to
     /// 1e-6, the landmarks weighed by the regularisation through the landmark posterior.
-    pub fn paper() -> Self {
+    fn default() -> Self {
         Options {
             align: Align::Similarity,
             levels: default_levels(),
@@ -127,6 +95,40 @@ impl Options {
             symmetric: false,
             gauss_newton: false,
             landmark_floor: 0.0,
+        }
+    }
+}
+
+/// The floor of the landmarks' weight of `Options::gauss_newton`: the paper's third level. Their
+/// term then weighs a 1 mm miss of a landmark of unit variance like a mean surface distance of
+/// about 0.04 mm (the mean Huber loss ½d²), so landmarks clearly at odds with the surface still
+/// give way.
+pub const LANDMARK_FLOOR: f64 = 1e-3;
+
+/// The relative decrease of a level's objective below which its L-BFGS stops. The closest
+/// points come from f32 arithmetic on the device, so the objective is not smooth below about
+/// 1e-7 relative, and a line search there only chases rounding: with the 1e-10 of
+/// `lbfgs::Options` one known-truth registration (face prior, Gauss–Newton levels) took 146
+/// evaluations instead of 25, most of them failed line searches, for the same correspondence to
+/// 0.001 mm (the paper's levels: the same errors to 0.001 mm).
+pub const VALUE_TOLERANCE: f64 = 1e-6;
+
+impl Options {
+    /// Gauss–Newton-preconditioned levels down to regularisation 1e-4 (`schedule::FLOOR`), the
+    /// landmarks' weight floored at `LANDMARK_FLOOR` (`landmark_term`). On the known-truth
+    /// benchmark at 10k vertices (same-extent targets) it beats the paper's levels: Gaussian
+    /// prior of rank 300 0.51 → 0.37 mm, face prior 0.64 → 0.59, in half to three quarters of
+    /// the time, and the real scans end 0.03–0.1 mm closer to their surface. But it loses where
+    /// the prior cannot represent the target (Gaussian prior of rank 150: 0.75 → 0.93 mm), and a
+    /// model built from its registrations of 100 ICT faces is further from the FaceKit's own
+    /// identity space (mean principal angle 42.9° against 40.5°, generalisation with 20
+    /// components 1.49 against 1.36 mm): so it is asked for, not the default.
+    pub fn gauss_newton() -> Self {
+        Options {
+            levels: gauss_newton_levels(),
+            gauss_newton: true,
+            landmark_floor: LANDMARK_FLOOR,
+            ..Default::default()
         }
     }
 }

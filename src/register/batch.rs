@@ -183,8 +183,8 @@ pub struct Batch {
     /// Drop model points whose closest target point is on a hole or border of the target, or
     /// within this distance (mm) of a hole (the paper's 8 mm; at the outer rim only points on it
     /// are dropped). 0 keeps the band around holes too: better dense correspondence on the
-    /// known-truth benchmark (0.35 against 0.37 mm), but the ICT faces' eye openings are holes
-    /// (with the paper's optimiser: Table I 1.33 against 1.26 mm).
+    /// known-truth benchmark (0.49 against 0.51 mm), worse landmarks on the ICT faces, whose eye
+    /// openings are holes (Table I 1.33 against 1.26 mm).
     #[arg(long, default_value_t = 8.0, value_parser = non_negative, allow_negative_numbers = true)]
     pub hole_distance: f64,
     /// Skip the comparison pictures.
@@ -198,20 +198,21 @@ pub struct Batch {
     /// follows extra surface inside the face (eyeballs, the mouth's inside) on raw ones.
     #[arg(long)]
     pub symmetric: bool,
-    /// The paper's optimiser: plain L-BFGS levels (20 iterations) down to regularisation 1e-6,
-    /// the landmarks weighed by it. The default's Gauss–Newton-preconditioned levels down to
-    /// 1e-4 keep correspondence better where the prior can follow the target (known-truth
-    /// benchmark at 10k vertices, rank 300: 0.37 against 0.51 mm) and worse where it cannot
-    /// (the same prior at rank 150: 0.93 against 0.75 mm).
+    /// Gauss–Newton-preconditioned L-BFGS levels down to regularisation 1e-4 and the landmarks'
+    /// weight never below 1e-3, instead of the paper's plain levels down to 1e-6: closer fits
+    /// that keep correspondence where the prior can follow the target (known-truth benchmark at
+    /// 10k vertices, rank 300: 0.37 against 0.51 mm), and lose it where it cannot (rank 150:
+    /// 0.93 against 0.75 mm; a model built from 100 ICT faces' registrations is further from
+    /// the FaceKit's identity space).
     #[arg(long)]
-    pub paper: bool,
+    pub gauss_newton: bool,
 }
 
 impl Batch {
     /// Algorithm 1's options with this batch's overrides.
     pub fn options(&self) -> Options {
-        let base = if self.paper {
-            Options::paper()
+        let base = if self.gauss_newton {
+            Options::gauss_newton()
         } else {
             Options::default()
         };
