@@ -70,6 +70,18 @@ impl CoefficientPosterior {
         self.apply_l(grad_alpha)
     }
 
+    /// X·L for a matrix X with one column per coefficient: `pull_back` of each of its rows, as
+    /// two products with U (L = I − U·diag(c)·Uᵀ) instead of r products with L.
+    pub fn times_l(&self, x: &Mat<f64>) -> Mat<f64> {
+        let mut xu = x * &self.u;
+        for (j, c) in self.c.iter().enumerate() {
+            for i in 0..xu.nrows() {
+                xu[(i, j)] *= c;
+            }
+        }
+        x - xu * self.u.transpose()
+    }
+
     /// β whose α is closest to `alpha` (exact where L is invertible).
     pub fn beta_for(&self, alpha: &[f64]) -> Vec<f64> {
         let mut d: Vec<f64> = alpha.iter().zip(&self.mean).map(|(a, m)| a - m).collect();

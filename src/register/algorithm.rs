@@ -430,11 +430,9 @@ pub fn register_with_progress(
         if let Some(r) = reverse.as_mut() {
             r.select(&all, level.outlier_threshold)?;
         }
-        let mut failure = None;
-        let z0 = pre.as_ref().map_or(beta0.clone(), |p| p.to_z(&beta0));
-        let out = lbfgs::minimize(z0, &lopts, |z| {
-            let beta = &pre.as_ref().map_or(z.to_vec(), |p| p.to_beta(z));
-            match evaluate(
+        // The level's objective in β: the data term and prior, and the landmark term if floored.
+        let mut objective = |beta: &[f64]| {
+            let mut e = evaluate(
                 &points,
                 &forward,
                 &post,
@@ -444,16 +442,21 @@ pub fn register_with_progress(
                 level.regularization,
                 opts.huber_k,
                 reverse.as_mut(),
-            ) {
-                Ok(mut e) => {
-                    if let Some(a) = &anchor {
-                        e.value += a.add(beta, c, &mut e.grad_beta);
-                    }
-                    match &pre {
-                        Some(p) => (e.value, p.gradient(&e.grad_beta)),
-                        None => (e.value, e.grad_beta),
-                    }
-                }
+            )?;
+            if let Some(a) = &anchor {
+                e.value += a.add(beta, c, &mut e.grad_beta);
+            }
+            Ok::<_, Error>(e)
+        };
+        let mut failure = None;
+        let z0 = pre.as_ref().map_or(beta0.clone(), |p| p.to_z(&beta0));
+        let out = lbfgs::minimize(z0, &lopts, |z| {
+            let beta = &pre.as_ref().map_or(z.to_vec(), |p| p.to_beta(z));
+            match objective(beta) {
+                Ok(e) => match &pre {
+                    Some(p) => (e.value, p.gradient(&e.grad_beta)),
+                    None => (e.value, e.grad_beta),
+                },
                 Err(e) => {
                     failure = Some(e);
                     (f64::NAN, vec![0.0; beta.len()])
@@ -465,20 +468,7 @@ pub fn register_with_progress(
         }
         let beta = pre.as_ref().map_or(out.x.clone(), |p| p.to_beta(&out.x));
         alpha = post.alpha(&beta);
-        let mut e = evaluate(
-            &points,
-            &forward,
-            &post,
-            &beta,
-            &mask,
-            &surface,
-            level.regularization,
-            opts.huber_k,
-            reverse.as_mut(),
-        )?;
-        if let Some(a) = &anchor {
-            a.add(&beta, c, &mut e.grad_beta);
-        }
+        let e = objective(&beta)?;
         let used: Vec<f64> = e
             .closest
             .iter()

@@ -62,9 +62,11 @@ impl Borders {
                     .any(|p| dist(*p, mesh.positions[v as usize]) < ON_LOOP)
             })
         };
+        // Tolerance of the interpolated boundary distance: about one edge of the target.
+        let slack = (2.0 * mesh.area() / mesh.triangles.len().max(1) as f64).sqrt();
         Borders {
-            outer: Rim::of(mesh, loops.iter().max_by_key(|l| l.len())),
-            mouth: Rim::of(mesh, loops.iter().filter(near_lips)),
+            outer: Rim::of(mesh, loops.iter().max_by_key(|l| l.len()), slack),
+            mouth: Rim::of(mesh, loops.iter().filter(near_lips), slack),
         }
     }
 }
@@ -77,14 +79,18 @@ pub struct Rim {
 }
 
 impl Rim {
-    fn of<'a>(mesh: &TriangleMesh, loops: impl IntoIterator<Item = &'a Vec<u32>>) -> Rim {
+    fn of<'a>(
+        mesh: &TriangleMesh,
+        loops: impl IntoIterator<Item = &'a Vec<u32>>,
+        slack: f64,
+    ) -> Rim {
         Rim {
             rim: loops
                 .into_iter()
                 .flatten()
                 .map(|&v| mesh.positions[v as usize])
                 .collect(),
-            slack: (2.0 * mesh.area() / mesh.triangles.len().max(1) as f64).sqrt(),
+            slack,
         }
     }
 
@@ -93,7 +99,7 @@ impl Rim {
     }
 
     /// Whether the border nearest to a target point `boundary_distance` from its nearest border
-    /// is the mouth.
+    /// is one of these loops.
     pub fn is_nearest_border(&self, point: [f64; 3], boundary_distance: f64) -> bool {
         self.rim
             .iter()

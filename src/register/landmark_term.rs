@@ -15,36 +15,18 @@ pub struct LandmarkTerm {
     /// M = W·L (3L × r): the whitened landmark rows in β (α = α̂ + Lβ).
     m: Mat<f64>,
     /// b − Wα̂, so that the whitened residual is Mβ − b.
-    b: Vec<f64>,
+    b: Mat<f64>,
 }
 
 impl LandmarkTerm {
     pub fn new(gp: &LowRankGp, obs: &[Observation], post: &CoefficientPosterior) -> Result<Self> {
         let (w, b) = gp.whitened_observations(obs)?;
-        let (rows, r) = (w.nrows(), w.ncols());
-        let mut m = Mat::<f64>::zeros(rows, r);
-        let mut b0 = b;
-        for i in 0..rows {
-            let wi: Vec<f64> = (0..r).map(|k| w[(i, k)]).collect();
-            // L is symmetric: row i of WL is (L wᵢ)ᵀ.
-            for (k, v) in post.pull_back(&wi).into_iter().enumerate() {
-                m[(i, k)] = v;
-            }
-            b0[i] -= wi.iter().zip(&post.mean).map(|(a, x)| a * x).sum::<f64>();
-        }
-        Ok(LandmarkTerm { m, b: b0 })
-    }
-
-    /// The whitened residual Mβ − b.
-    fn residual(&self, beta: &[f64]) -> Vec<f64> {
-        (0..self.m.nrows())
-            .map(|i| {
-                (0..self.m.ncols())
-                    .map(|k| self.m[(i, k)] * beta[k])
-                    .sum::<f64>()
-                    - self.b[i]
-            })
-            .collect()
+        let mean = Mat::<f64>::from_fn(post.mean.len(), 1, |k, _| post.mean[k]);
+        let b = Mat::<f64>::from_fn(b.len(), 1, |i, _| b[i]) - &w * mean;
+        Ok(LandmarkTerm {
+            m: post.times_l(&w),
+            b,
+        })
     }
 
     /// c·‖Mβ − b‖², its gradient added to `grad`.
@@ -52,11 +34,13 @@ impl LandmarkTerm {
         if c == 0.0 {
             return 0.0;
         }
-        let r = self.residual(beta);
-        for (k, g) in grad.iter_mut().enumerate() {
-            *g += 2.0 * c * (0..r.len()).map(|i| self.m[(i, k)] * r[i]).sum::<f64>();
+        let beta = Mat::<f64>::from_fn(beta.len(), 1, |k, _| beta[k]);
+        let r = &self.m * beta - &self.b;
+        let g = self.m.transpose() * &r;
+        for (k, gk) in grad.iter_mut().enumerate() {
+            *gk += 2.0 * c * g[(k, 0)];
         }
-        c * r.iter().map(|x| x * x).sum::<f64>()
+        c * (0..r.nrows()).map(|i| r[(i, 0)] * r[(i, 0)]).sum::<f64>()
     }
 
     /// Its Hessian, 2c·MᵀM (r × r).

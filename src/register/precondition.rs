@@ -72,16 +72,12 @@ impl Preconditioner {
             .collect();
         let h_alpha = points.normal_gram(&rows);
         let r = h_alpha.nrows();
-        // In β: α = α̂ + Lβ with L symmetric, so H_β = L H_α L.
-        let mut l = Mat::<f64>::zeros(r, r);
-        for j in 0..r {
-            let mut e = vec![0.0; r];
-            e[j] = 1.0;
-            for (i, v) in post.pull_back(&e).into_iter().enumerate() {
-                l[(i, j)] = v;
-            }
-        }
-        let mut h = &l * &h_alpha * &l;
+        // In β: α = α̂ + Lβ with L symmetric, so H_β = L H_α L = ((H_α L)ᵀ L)ᵀ.
+        let hl = post.times_l(&h_alpha);
+        let mut h = post
+            .times_l(&hl.transpose().to_owned())
+            .transpose()
+            .to_owned();
         if let Some(x) = extra {
             h += x;
         }
