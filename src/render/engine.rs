@@ -123,6 +123,8 @@ pub struct CpuRenderer {
     colors: Vec<f32>,
     frame: Option<Frame>,
     vis: Option<Visibility>,
+    /// The covered pixels' geometry from the last rasterization (`shade::surfaces`).
+    surfaces: Option<Vec<(u32, shade::Surface)>>,
     last: Option<Evaluation>,
     timings: Timings,
 }
@@ -141,6 +143,7 @@ impl CpuRenderer {
             colors: vec![],
             frame: None,
             vis: None,
+            surfaces: None,
             last: None,
             timings: Timings::default(),
         }
@@ -179,6 +182,7 @@ impl CpuRenderer {
         if c.geometry {
             let frame = raster::transform(&view, &self.positions, &self.normals);
             self.vis = Some(raster::raster(&view, &frame.screen, &m.triangles));
+            self.surfaces = None;
             self.frame = Some(frame);
         }
         let t2 = Instant::now();
@@ -253,15 +257,12 @@ impl Renderer for CpuRenderer {
             return Ok(last);
         }
         let t = Instant::now();
+        let m = &self.morphable;
         let (frame, vis) = (self.frame.as_ref().unwrap(), self.vis.as_ref().unwrap());
-        let (sum, n) = shade::face_sum(
-            &view,
-            frame,
-            &self.colors,
-            &self.morphable.triangles,
-            vis,
-            &self.target,
-        );
+        let surfaces = self
+            .surfaces
+            .get_or_insert_with(|| shade::surfaces(frame, &m.triangles, vis));
+        let (sum, n) = shade::face_sum(&view, &self.colors, surfaces, &self.target);
         self.timings.shade += t.elapsed();
         let e = Evaluation {
             log_likelihood: self.target.background_sum + sum,

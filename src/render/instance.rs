@@ -69,20 +69,30 @@ fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
     ]
 }
 
-/// Unit area-weighted normals (zero for a vertex in no triangle or with cancelling normals).
+/// Unit area-weighted normals (zero for a vertex in no triangle or with cancelling normals). Each
+/// triangle's (unnormalised) normal is computed once and gathered per vertex in adjacency order:
+/// the same f32 sums as the shader, which recomputes it per vertex.
 pub fn normals(positions: &[f32], triangles: &[[u32; 3]], adjacency: &Adjacency) -> Vec<[f32; 3]> {
     let p = |v: u32| {
         let i = 3 * v as usize;
         [positions[i], positions[i + 1], positions[i + 2]]
     };
+    let faces: Vec<[f32; 3]> = triangles
+        .par_iter()
+        .with_min_len(1024)
+        .map(|t| {
+            let [a, b, c] = t.map(p);
+            cross(sub(b, a), sub(c, a))
+        })
+        .collect();
     (0..adjacency.offsets.len() - 1)
         .into_par_iter()
+        .with_min_len(1024)
         .map(|v| {
             let mut n = [0f32; 3];
             let (s, e) = (adjacency.offsets[v], adjacency.offsets[v + 1]);
             for &t in &adjacency.triangles[s as usize..e as usize] {
-                let [a, b, c] = triangles[t as usize].map(p);
-                let f = cross(sub(b, a), sub(c, a));
+                let f = faces[t as usize];
                 n = [n[0] + f[0], n[1] + f[1], n[2] + f[2]];
             }
             let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();

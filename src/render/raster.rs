@@ -1,9 +1,10 @@
 //! CPU twin of `shaders/transform.wgsl` and `shaders/raster.wgsl`: vertices into pixels, then a
-//! two-pass visibility buffer. Pass 1 keeps each pixel's nearest depth with an atomic max of the
-//! interpolated 1/w (positive f32s order as their bits); pass 2 writes the triangle whose depth
-//! equals the kept one (ties go to the lowest triangle index). Both passes evaluate the same f32
-//! expressions in the same order as the shader, so the buffers agree except where the device
-//! contracts a multiply-add differently — on triangle edges and exact depth ties.
+//! visibility buffer. The shader's pass 1 keeps each pixel's nearest depth with an atomic max of
+//! the interpolated 1/w (positive f32s order as their bits); pass 2 writes the triangle whose
+//! depth equals the kept one (ties go to the lowest triangle index); the twin does both in one
+//! pass (`raster`). It evaluates the same f32 expressions in the same order as the shader, so the
+//! buffers agree except where the device contracts a multiply-add differently — on triangle
+//! edges and exact depth ties.
 //!
 //! A pixel is covered when its centre is inside or on the triangle (all three edge functions
 //! ≥ 0). Triangles are two-sided; those with a vertex before the near plane or past the far one
@@ -13,7 +14,7 @@
 
 use super::scene::View;
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Eye-space data per vertex for the raster and shading passes.
 #[derive(Clone, Debug, PartialEq)]
@@ -160,32 +161,38 @@ fn scan(s: &Setup, width: usize, height: usize, mut visit: impl FnMut(usize, u32
     }
 }
 
+/// Both passes of the shader in one: a pixel keeps the largest (depth key, count − index) pair,
+/// which is the nearest depth and, among triangles at exactly that depth, the lowest index: what
+/// the shader's second pass writes. One 64-bit atomic per pixel halves the scanning (WGSL has no
+/// 64-bit atomics, hence two passes there).
 pub fn raster(view: &View, screen: &[[f32; 4]], triangles: &[[u32; 3]]) -> Visibility {
     let (w, h) = (view.width(), view.height());
-    let depth: Vec<AtomicU32> = (0..w * h).map(|_| AtomicU32::new(0)).collect();
-    let ids: Vec<AtomicU32> = (0..w * h).map(|_| AtomicU32::new(0)).collect();
+    let keys: Vec<AtomicU64> = (0..w * h).map(|_| AtomicU64::new(0)).collect();
     let n = triangles.len() as u32;
-    triangles.par_iter().for_each(|t| {
-        if let Some(s) = setup(screen, *t) {
-            scan(&s, w, h, |i, key| {
-                depth[i].fetch_max(key, Ordering::Relaxed);
-            });
-        }
-    });
-    triangles.par_iter().enumerate().for_each(|(ti, t)| {
-        if let Some(s) = setup(screen, *t) {
-            scan(&s, w, h, |i, key| {
-                if depth[i].load(Ordering::Relaxed) == key {
-                    ids[i].fetch_max(n - ti as u32, Ordering::Relaxed);
-                }
-            });
-        }
-    });
+    triangles
+        .par_iter()
+        .enumerate()
+        .with_min_len(256)
+        .for_each(|(ti, t)| {
+            if let Some(s) = setup(screen, *t) {
+                let id = (n - ti as u32) as u64;
+                scan(&s, w, h, |i, key| {
+                    keys[i].fetch_max((key as u64) << 32 | id, Ordering::Relaxed);
+                });
+            }
+        });
+    let (depth, ids) = keys
+        .into_par_iter()
+        .map(|k| {
+            let k = k.into_inner();
+            ((k >> 32) as u32, k as u32)
+        })
+        .unzip();
     Visibility {
         width: w,
         height: h,
-        depth: depth.into_iter().map(|a| a.into_inner()).collect(),
-        ids: ids.into_iter().map(|a| a.into_inner()).collect(),
+        depth,
+        ids,
         triangles: n,
     }
 }

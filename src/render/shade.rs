@@ -36,9 +36,52 @@ pub fn shade_pixel(
     i: usize,
 ) -> Option<Shaded> {
     let t = vis.triangle(i)?;
+    shade_at(
+        view,
+        frame,
+        colors,
+        triangles,
+        t,
+        i % vis.width,
+        i / vis.width,
+    )
+}
+
+/// `shade_pixel` at pixel (x, y), which triangle `t` covers.
+pub fn shade_at(
+    view: &View,
+    frame: &Frame,
+    colors: &[f32],
+    triangles: &[[u32; 3]],
+    t: u32,
+    x: usize,
+    y: usize,
+) -> Option<Shaded> {
+    let s = surface_at(frame, triangles, t, x, y)?;
+    Some(finish(view, colors, &s))
+}
+
+/// What a covered pixel's shading takes from the geometry alone: it holds until the next
+/// rasterization, so a new light, colour transform or albedo re-shades from it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Surface {
+    pub triangle: u32,
+    pub vertices: [u32; 3],
+    pub bary: [f32; 3],
+    pub depth: f32,
+    pub normal: [f32; 3],
+}
+
+pub fn surface_at(
+    frame: &Frame,
+    triangles: &[[u32; 3]],
+    t: u32,
+    x: usize,
+    y: usize,
+) -> Option<Surface> {
     let tri = triangles[t as usize];
     let s = raster::setup(&frame.screen, tri)?;
-    let (px, py) = ((i % vis.width) as f32 + 0.5, (i / vis.width) as f32 + 0.5);
+    let (px, py) = (x as f32 + 0.5, y as f32 + 0.5);
     let [a, b, c] = s.corners;
     let l = [
         raster::edge(b, c, px, py) / s.area,
@@ -52,12 +95,10 @@ pub fn shade_pixel(
         bary[s.slots[k]] = q[k] / sum;
     }
     let mut n = [0f32; 3];
-    let mut albedo = [0f32; 3];
     for k in 0..3 {
         let v = tri[k] as usize;
         for ch in 0..3 {
             n[ch] += bary[k] * frame.normals[v][ch];
-            albedo[ch] += bary[k] * colors[3 * v + ch];
         }
     }
     let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
@@ -66,7 +107,25 @@ pub fn shade_pixel(
     } else {
         [0.0, 0.0, 1.0]
     };
-    let poly = sh_light::polynomial(n);
+    Some(Surface {
+        triangle: t,
+        vertices: tri,
+        bary,
+        depth: 1.0 / sum,
+        normal: n,
+    })
+}
+
+/// Albedo, SH shading and the colour transform on a pixel's surface.
+pub fn finish(view: &View, colors: &[f32], s: &Surface) -> Shaded {
+    let mut albedo = [0f32; 3];
+    for k in 0..3 {
+        let v = s.vertices[k] as usize;
+        for ch in 0..3 {
+            albedo[ch] += s.bary[k] * colors[3 * v + ch];
+        }
+    }
+    let poly = sh_light::polynomial(s.normal);
     let mut shading = [0f32; 3];
     for j in 0..9 {
         for ch in 0..3 {
@@ -80,15 +139,32 @@ pub fn shade_pixel(
     let color = [0, 1, 2].map(|ch| {
         (gain[ch] * (contrast * lit[ch] + (1.0 - contrast) * lum) + view.offset[ch]).clamp(0.0, 1.0)
     });
-    Some(Shaded {
-        triangle: t,
-        bary,
-        depth: 1.0 / sum,
-        normal: n,
+    Shaded {
+        triangle: s.triangle,
+        bary: s.bary,
+        depth: s.depth,
+        normal: s.normal,
         albedo,
         shading,
         color,
-    })
+    }
+}
+
+/// Every covered pixel's (index, surface), in pixel order.
+pub fn surfaces(frame: &Frame, triangles: &[[u32; 3]], vis: &Visibility) -> Vec<(u32, Surface)> {
+    let w = vis.width;
+    (0..vis.height)
+        .into_par_iter()
+        .with_min_len(8)
+        .flat_map_iter(|y| {
+            let row = &vis.ids[y * w..(y + 1) * w];
+            row.iter().enumerate().filter_map(move |(x, &id)| {
+                let t = (id != 0).then(|| vis.triangles - id)?;
+                let s = surface_at(frame, triangles, t, x, y)?;
+                Some(((y * w + x) as u32, s))
+            })
+        })
+        .collect()
 }
 
 /// The face pixels' likelihood term of one pixel (0 for background), from the view's constants.
@@ -102,22 +178,25 @@ pub fn face_term(view: &View, color: [f32; 3], observed: [f32; 3], background: f
     }
 }
 
-/// Σ over face pixels of their term (f64) and the number of face pixels.
+/// Σ over face pixels of their term (f64) and the number of face pixels, from their `surfaces`.
 pub fn face_sum(
     view: &View,
-    frame: &Frame,
     colors: &[f32],
-    triangles: &[[u32; 3]],
-    vis: &Visibility,
+    surfaces: &[(u32, Surface)],
     target: &Target,
 ) -> (f64, u32) {
-    (0..vis.ids.len())
-        .into_par_iter()
-        .with_min_len(1024)
-        .filter_map(|i| {
-            let s = shade_pixel(view, frame, colors, triangles, vis, i)?;
-            Some(face_term(view, s.color, target.colors[i], target.background[i]) as f64)
+    surfaces
+        .par_chunks(2048)
+        .map(|chunk| {
+            let sum: f64 = chunk
+                .iter()
+                .map(|(i, s)| {
+                    let i = *i as usize;
+                    let c = finish(view, colors, s).color;
+                    face_term(view, c, target.colors[i], target.background[i]) as f64
+                })
+                .sum();
+            (sum, chunk.len() as u32)
         })
-        .fold(|| (0.0, 0u32), |(a, n), v| (a + v, n + 1))
         .reduce(|| (0.0, 0), |x, y| (x.0 + y.0, x.1 + y.1))
 }
