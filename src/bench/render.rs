@@ -51,6 +51,9 @@ pub struct Setup {
     pub batches: usize,
     pub min_evaluations: usize,
     pub max_evaluations: usize,
+    /// Then the same at the default fitting resolution on a grid of this side: the mesh a fit
+    /// renders (`fit --fitting-vertices`, 15000 by default, decimates the model's to about it).
+    pub fitting_grid: Option<usize>,
 }
 
 impl Setup {
@@ -65,6 +68,7 @@ impl Setup {
             batches: 3,
             min_evaluations: 5,
             max_evaluations: 20_000,
+            fitting_grid: Some(123),
         }
     }
 
@@ -79,6 +83,7 @@ impl Setup {
             batches: 1,
             min_evaluations: 3,
             max_evaluations: 3,
+            fitting_grid: None,
         }
     }
 }
@@ -824,6 +829,32 @@ pub fn report(setup: &Setup, out: &mut dyn FnMut(String)) -> Result<()> {
     out(String::new());
     for l in summary(&header, &done) {
         out(l);
+    }
+    if let Some(grid) = setup.fitting_grid {
+        let fitting = Setup {
+            grid,
+            resolutions: vec![DEFAULT_FITTING],
+            fitting_grid: None,
+            ..setup.clone()
+        };
+        let header = self::header(&fitting);
+        out(String::new());
+        out(format!(
+            "the same at {DEFAULT_FITTING}² on the mesh a fit renders (`fit --fitting-vertices` \
+             15000 decimates the model to about that): {} vertices, {} triangles ({:.1} MB of \
+             basis columns per shape+colour instance)",
+            header.vertices,
+            header.triangles,
+            header.basis_bytes as f64 / 1e6
+        ));
+        let done = run(&fitting, &mut |r| {
+            for l in r.lines() {
+                out(l);
+            }
+        })?;
+        for l in summary(&header, &done) {
+            out(l);
+        }
     }
     Ok(())
 }

@@ -49,8 +49,8 @@ pub enum Args {
         backend: Backend,
     },
     /// Image-likelihood evaluations per second (shape, pose and light proposals) at 256², 384²
-    /// and 512² on a ~50k-vertex synthetic face: GPU, a render-pipeline baseline and the CPU
-    /// twin, with the time per stage.
+    /// and 512² on a ~50k-vertex synthetic face, then at 384² on the ~15k-vertex mesh a fit
+    /// renders: GPU, a render-pipeline baseline and the CPU twin, with the time per stage.
     Render {
         /// Small sizes and a few evaluations (CI): figures, not timings.
         #[arg(long)]
