@@ -123,8 +123,11 @@ pub struct CpuRenderer {
     colors: Vec<f32>,
     frame: Option<Frame>,
     vis: Option<Visibility>,
-    /// The covered pixels' geometry from the last rasterization (`shade::surfaces`).
-    surfaces: Option<Vec<(u32, shade::Surface)>>,
+    /// Rasterization scratch, kept between evaluations.
+    depth_keys: Vec<std::sync::atomic::AtomicU64>,
+    /// The covered pixels' geometry from the last rasterization, if up to date.
+    surfaces: shade::Surfaces,
+    surfaces_current: bool,
     last: Option<Evaluation>,
     timings: Timings,
 }
@@ -143,7 +146,9 @@ impl CpuRenderer {
             colors: vec![],
             frame: None,
             vis: None,
-            surfaces: None,
+            depth_keys: vec![],
+            surfaces: shade::Surfaces::default(),
+            surfaces_current: false,
             last: None,
             timings: Timings::default(),
         }
@@ -181,8 +186,15 @@ impl CpuRenderer {
         let t1 = Instant::now();
         if c.geometry {
             let frame = raster::transform(&view, &self.positions, &self.normals);
-            self.vis = Some(raster::raster(&view, &frame.screen, &m.triangles));
-            self.surfaces = None;
+            let vis = self.vis.get_or_insert_with(Visibility::default);
+            raster::raster_into(
+                &view,
+                &frame.screen,
+                &m.triangles,
+                &mut self.depth_keys,
+                vis,
+            );
+            self.surfaces_current = false;
             self.frame = Some(frame);
         }
         let t2 = Instant::now();
@@ -259,10 +271,11 @@ impl Renderer for CpuRenderer {
         let t = Instant::now();
         let m = &self.morphable;
         let (frame, vis) = (self.frame.as_ref().unwrap(), self.vis.as_ref().unwrap());
-        let surfaces = self
-            .surfaces
-            .get_or_insert_with(|| shade::surfaces(frame, &m.triangles, vis));
-        let (sum, n) = shade::face_sum(&view, &self.colors, surfaces, &self.target);
+        if !self.surfaces_current {
+            self.surfaces.update(frame, &m.triangles, vis);
+            self.surfaces_current = true;
+        }
+        let (sum, n) = shade::face_sum(&view, &self.colors, &self.surfaces, &self.target);
         self.timings.shade += t.elapsed();
         let e = Evaluation {
             log_likelihood: self.target.background_sum + sum,

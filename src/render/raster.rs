@@ -27,7 +27,7 @@ pub struct Frame {
 
 /// Per pixel: the kept depth key (bits of 1/w, 0 = nothing) and the triangle (`count − index`, 0 =
 /// nothing, so the buffer clears to zeros and a max keeps the lowest index).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Visibility {
     pub width: usize,
     pub height: usize,
@@ -166,8 +166,25 @@ fn scan(s: &Setup, width: usize, height: usize, mut visit: impl FnMut(usize, u32
 /// the shader's second pass writes. One 64-bit atomic per pixel halves the scanning (WGSL has no
 /// 64-bit atomics, hence two passes there).
 pub fn raster(view: &View, screen: &[[f32; 4]], triangles: &[[u32; 3]]) -> Visibility {
+    let mut vis = Visibility::default();
+    raster_into(view, screen, triangles, &mut vec![], &mut vis);
+    vis
+}
+
+/// `raster` into `vis`, with `keys` as the per-pixel scratch: both keep their allocations
+/// between calls (a fit rasterizes thousands of times; fresh buffers cost page faults).
+pub fn raster_into(
+    view: &View,
+    screen: &[[f32; 4]],
+    triangles: &[[u32; 3]],
+    keys: &mut Vec<AtomicU64>,
+    vis: &mut Visibility,
+) {
     let (w, h) = (view.width(), view.height());
-    let keys: Vec<AtomicU64> = (0..w * h).map(|_| AtomicU64::new(0)).collect();
+    keys.resize_with(w * h, || AtomicU64::new(0));
+    keys.par_iter()
+        .with_min_len(4096)
+        .for_each(|k| k.store(0, Ordering::Relaxed));
     let n = triangles.len() as u32;
     triangles
         .par_iter()
@@ -181,18 +198,18 @@ pub fn raster(view: &View, screen: &[[f32; 4]], triangles: &[[u32; 3]]) -> Visib
                 });
             }
         });
-    let (depth, ids) = keys
+    vis.width = w;
+    vis.height = h;
+    vis.triangles = n;
+    vis.depth.resize(w * h, 0);
+    vis.ids.resize(w * h, 0);
+    (&mut vis.depth, &mut vis.ids)
         .into_par_iter()
-        .map(|k| {
-            let k = k.into_inner();
-            ((k >> 32) as u32, k as u32)
-        })
-        .unzip();
-    Visibility {
-        width: w,
-        height: h,
-        depth,
-        ids,
-        triangles: n,
-    }
+        .zip(keys.par_iter())
+        .with_min_len(4096)
+        .for_each(|((d, id), k)| {
+            let k = k.load(Ordering::Relaxed);
+            *d = (k >> 32) as u32;
+            *id = k as u32;
+        });
 }

@@ -150,21 +150,33 @@ pub fn finish(view: &View, colors: &[f32], s: &Surface) -> Shaded {
     }
 }
 
-/// Every covered pixel's (index, surface), in pixel order.
-pub fn surfaces(frame: &Frame, triangles: &[[u32; 3]], vis: &Visibility) -> Vec<(u32, Surface)> {
-    let w = vis.width;
-    (0..vis.height)
-        .into_par_iter()
-        .with_min_len(8)
-        .flat_map_iter(|y| {
-            let row = &vis.ids[y * w..(y + 1) * w];
-            row.iter().enumerate().filter_map(move |(x, &id)| {
-                let t = (id != 0).then(|| vis.triangles - id)?;
-                let s = surface_at(frame, triangles, t, x, y)?;
-                Some(((y * w + x) as u32, s))
-            })
-        })
-        .collect()
+/// Every covered pixel's (index, surface), in bands of `BAND` rows: each band's vector keeps its
+/// allocation between rasterizations.
+#[derive(Clone, Debug, Default)]
+pub struct Surfaces {
+    bands: Vec<Vec<(u32, Surface)>>,
+}
+
+const BAND: usize = 8;
+
+impl Surfaces {
+    pub fn update(&mut self, frame: &Frame, triangles: &[[u32; 3]], vis: &Visibility) {
+        let w = vis.width;
+        self.bands.resize_with(vis.height.div_ceil(BAND), Vec::new);
+        self.bands.par_iter_mut().enumerate().for_each(|(b, band)| {
+            band.clear();
+            for y in b * BAND..((b + 1) * BAND).min(vis.height) {
+                for (x, &id) in vis.ids[y * w..(y + 1) * w].iter().enumerate() {
+                    if id == 0 {
+                        continue;
+                    }
+                    if let Some(s) = surface_at(frame, triangles, vis.triangles - id, x, y) {
+                        band.push(((y * w + x) as u32, s));
+                    }
+                }
+            }
+        });
+    }
 }
 
 /// The face pixels' likelihood term of one pixel (0 for background), from the view's constants.
@@ -179,16 +191,12 @@ pub fn face_term(view: &View, color: [f32; 3], observed: [f32; 3], background: f
 }
 
 /// Σ over face pixels of their term (f64) and the number of face pixels, from their `surfaces`.
-pub fn face_sum(
-    view: &View,
-    colors: &[f32],
-    surfaces: &[(u32, Surface)],
-    target: &Target,
-) -> (f64, u32) {
+pub fn face_sum(view: &View, colors: &[f32], surfaces: &Surfaces, target: &Target) -> (f64, u32) {
     surfaces
-        .par_chunks(2048)
-        .map(|chunk| {
-            let sum: f64 = chunk
+        .bands
+        .par_iter()
+        .map(|band| {
+            let sum: f64 = band
                 .iter()
                 .map(|(i, s)| {
                     let i = *i as usize;
@@ -196,7 +204,7 @@ pub fn face_sum(
                     face_term(view, c, target.colors[i], target.background[i]) as f64
                 })
                 .sum();
-            (sum, chunk.len() as u32)
+            (sum, band.len() as u32)
         })
         .reduce(|| (0.0, 0), |x, y| (x.0 + y.0, x.1 + y.1))
 }
