@@ -434,8 +434,8 @@ impl GpuRenderer {
     ) -> Result<Option<Self>> {
         match gpu::context() {
             // A software Vulkan device (lavapipe) rasterizes on the same cores as the CPU twin,
-            // and slower: one full fit took 62 s on llvmpipe against 33 s on the twin (2-core
-            // Xeon, `bench fit --faces 1`).
+            // and slower: one full fit took 60–66 s on llvmpipe against 27–28 s on the twin
+            // (2-core Xeon, `bench fit`).
             Some(c) if c.info.device_type == wgpu::DeviceType::Cpu => Ok(None),
             Some(_) => Self::new(morphable, target, pixel).map(Some),
             None => Ok(None),
