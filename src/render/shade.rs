@@ -2,7 +2,10 @@
 //! interpolation of the eye-space normal and the albedo, Lambertian SH shading, the colour
 //! transform, then the pixel's likelihood term (see `likelihood`). The shader reduces the terms per
 //! strip of 8 pixels and 32 strips in f32, and the host adds those in f64; this twin adds pixels
-//! in f64.
+//! in f64. The twin splits a pixel into its `Surface` (barycentrics and normal: geometry only,
+//! kept in `Surfaces` until the next rasterization) and `finish` (albedo, light, colour
+//! transform), so proposals of light, colour transform or colour coefficients skip the first:
+//! the same expressions in the same order as the shader's single pass.
 
 use super::likelihood::Target;
 use super::raster::{self, Frame, Visibility};
@@ -36,28 +39,7 @@ pub fn shade_pixel(
     i: usize,
 ) -> Option<Shaded> {
     let t = vis.triangle(i)?;
-    shade_at(
-        view,
-        frame,
-        colors,
-        triangles,
-        t,
-        i % vis.width,
-        i / vis.width,
-    )
-}
-
-/// `shade_pixel` at pixel (x, y), which triangle `t` covers.
-pub fn shade_at(
-    view: &View,
-    frame: &Frame,
-    colors: &[f32],
-    triangles: &[[u32; 3]],
-    t: u32,
-    x: usize,
-    y: usize,
-) -> Option<Shaded> {
-    let s = surface_at(frame, triangles, t, x, y)?;
+    let s = surface_at(frame, triangles, t, i % vis.width, i / vis.width)?;
     Some(finish(view, colors, &s))
 }
 
