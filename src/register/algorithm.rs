@@ -404,7 +404,9 @@ pub fn register_with_progress(
         // memory of 30 converges further in the 20 iterations (known-truth benchmark 0.44 mm
         // against 0.50), but on faces with expressions the closer fit costs correspondence
         // where the neutral prior cannot follow (ICT open mouths, Table I +0.27 mm): the
-        // schedule's 20 iterations are part of its regularisation.
+        // schedule's 20 iterations are part of its regularisation. So do 40 iterations per
+        // level (benchmark 0.41 mm; real Table I 1.26 → 1.38, ICT 1.26 → 1.44; a model of 100
+        // ICT faces 44.3° from the FaceKit's identity space against 40.5°).
         let lopts = lbfgs::Options {
             max_iterations: level.iterations,
             preconditioned: opts.gauss_newton,

@@ -203,7 +203,8 @@ pub struct Batch {
     /// that keep correspondence where the prior can follow the target (known-truth benchmark at
     /// 10k vertices, rank 300: 0.37 against 0.51 mm), and lose it where it cannot (rank 150:
     /// 0.93 against 0.75 mm; a model built from 100 ICT faces' registrations is further from
-    /// the FaceKit's identity space).
+    /// the FaceKit's identity space: mean principal angle 42.9° against 40.5°, with or without
+    /// the landmark floor).
     #[arg(long)]
     pub gauss_newton: bool,
 }
