@@ -815,17 +815,22 @@ impl Resolution {
     }
 }
 
+/// `run`, printing each resolution's rows as it finishes.
+fn run_printing(setup: &Setup, out: &mut dyn FnMut(String)) -> Result<Vec<Resolution>> {
+    run(setup, &mut |r| {
+        for l in r.lines() {
+            out(l);
+        }
+    })
+}
+
 /// `bench render` as lines: the header, each resolution's rows as it finishes, the summary.
 pub fn report(setup: &Setup, out: &mut dyn FnMut(String)) -> Result<()> {
     let header = header(setup);
     for l in header.lines(setup) {
         out(l);
     }
-    let done = run(setup, &mut |r| {
-        for l in r.lines() {
-            out(l);
-        }
-    })?;
+    let done = run_printing(setup, out)?;
     out(String::new());
     for l in summary(&header, &done) {
         out(l);
@@ -847,11 +852,7 @@ pub fn report(setup: &Setup, out: &mut dyn FnMut(String)) -> Result<()> {
             header.triangles,
             header.basis_bytes as f64 / 1e6
         ));
-        let done = run(&fitting, &mut |r| {
-            for l in r.lines() {
-                out(l);
-            }
-        })?;
+        let done = run_printing(&fitting, out)?;
         for l in summary(&header, &done) {
             out(l);
         }

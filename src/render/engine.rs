@@ -125,9 +125,8 @@ pub struct CpuRenderer {
     vis: Option<Visibility>,
     /// Rasterization scratch, kept between evaluations.
     depth_keys: Vec<std::sync::atomic::AtomicU64>,
-    /// The covered pixels' geometry from the last rasterization, if up to date.
+    /// The covered pixels' geometry from the last rasterization.
     surfaces: shade::Surfaces,
-    surfaces_current: bool,
     last: Option<Evaluation>,
     timings: Timings,
 }
@@ -148,7 +147,6 @@ impl CpuRenderer {
             vis: None,
             depth_keys: vec![],
             surfaces: shade::Surfaces::default(),
-            surfaces_current: false,
             last: None,
             timings: Timings::default(),
         }
@@ -194,7 +192,7 @@ impl CpuRenderer {
                 &mut self.depth_keys,
                 vis,
             );
-            self.surfaces_current = false;
+            self.surfaces.update(&frame, &m.triangles, vis);
             self.frame = Some(frame);
         }
         let t2 = Instant::now();
@@ -269,12 +267,6 @@ impl Renderer for CpuRenderer {
             return Ok(last);
         }
         let t = Instant::now();
-        let m = &self.morphable;
-        let (frame, vis) = (self.frame.as_ref().unwrap(), self.vis.as_ref().unwrap());
-        if !self.surfaces_current {
-            self.surfaces.update(frame, &m.triangles, vis);
-            self.surfaces_current = true;
-        }
         let (sum, n) = shade::face_sum(&view, &self.colors, &self.surfaces, &self.target);
         self.timings.shade += t.elapsed();
         let e = Evaluation {

@@ -181,10 +181,8 @@ pub fn raster_into(
     vis: &mut Visibility,
 ) {
     let (w, h) = (view.width(), view.height());
+    // Zero on entry: new entries are, and the read-out below leaves every key at zero.
     keys.resize_with(w * h, || AtomicU64::new(0));
-    keys.par_iter()
-        .with_min_len(4096)
-        .for_each(|k| k.store(0, Ordering::Relaxed));
     let n = triangles.len() as u32;
     triangles
         .par_iter()
@@ -205,10 +203,10 @@ pub fn raster_into(
     vis.ids.resize(w * h, 0);
     (&mut vis.depth, &mut vis.ids)
         .into_par_iter()
-        .zip(keys.par_iter())
+        .zip(keys.par_iter_mut())
         .with_min_len(4096)
         .for_each(|((d, id), k)| {
-            let k = k.load(Ordering::Relaxed);
+            let k = std::mem::take(k.get_mut());
             *d = (k >> 32) as u32;
             *id = k as u32;
         });
