@@ -18,6 +18,9 @@ pub enum ErrorKind {
     Input,
     /// The GPU device, or a shader on it, failed.
     Gpu,
+    /// A malformed command line: flags that do not go together, or a value out of range for
+    /// these inputs (the CLI exits 2, as for a value clap refuses).
+    Usage,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -86,6 +89,10 @@ impl Error {
     pub fn gpu(m: impl Into<String>) -> Self {
         Error::new(ErrorKind::Gpu, m)
     }
+    /// A malformed command line (name the flag in the message).
+    pub fn usage(m: impl Into<String>) -> Self {
+        Error::new(ErrorKind::Usage, m)
+    }
     /// `path: problem`, the form every reader uses; the kind follows the problem's type (an
     /// `io::Error` is `Io`, a message `Format`).
     pub fn file<P: Problem>(path: &Path, problem: P) -> Self {
@@ -113,9 +120,12 @@ impl Error {
         let (f, t) = (from.display().to_string(), to.display().to_string());
         Error {
             kind: self.kind,
-            path: self
-                .path
-                .map(|p| if p == from { to.to_path_buf() } else { p }),
+            // A file inside a temporary folder is named inside the real one.
+            path: self.path.map(|p| match p.strip_prefix(from) {
+                Ok(rest) if rest.as_os_str().is_empty() => to.to_path_buf(),
+                Ok(rest) => to.join(rest),
+                Err(_) => p,
+            }),
             message: self.message.replace(&f, &t),
         }
     }

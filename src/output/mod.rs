@@ -1,8 +1,83 @@
-//! Outputs that never appear half-written: every file facemorph writes goes through a temporary
-//! file beside it and a rename, so a killed run leaves the old file or the new one, not a stump.
+//! facemorph's one rule for outputs: it replaces or deletes only what it wrote itself, and an
+//! output never appears half-written. Every file goes through a temporary file beside it and a
+//! rename, so a killed run leaves the old file or the new one, not a stump; result folders carry
+//! a marker and are the only folders ever replaced ([`result`]); outputs are kept apart from
+//! inputs ([`guard`]); result folder names from input stems cannot leave the output ([`name`]).
+
+pub mod guard;
+pub mod name;
+pub mod result;
 
 use crate::error::{Error, Result};
 use std::path::{Path, PathBuf};
+
+/// Writes `name` in the output folder `dir` as [`write_atomic`] does, except that a symbolic link
+/// already there is refused: inside an output folder nothing follows a link out of it.
+pub fn write_in(dir: &Path, name: &str, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let path = dir.join(name);
+    not_a_link(&path)?;
+    write_atomic(&path, write)
+}
+
+/// The marker of an output folder that facemorph fills with files of its own names (samples,
+/// synthetic targets, expression fields, a reference, metrics).
+pub const FOLDER_MARKER: &str = "facemorph-folder.json";
+
+/// Whether `dir` may be an output folder that facemorph fills: absent, empty, or marked by an
+/// earlier run. A folder holding anything else is refused, since the files written into it could
+/// replace the user's own of the same name. Ok(true) when it is already marked.
+pub fn check_folder(dir: &Path) -> Result<bool> {
+    // `new/../photos` is `photos`, though `new` does not exist yet.
+    let dir = &guard::real_path(dir)?;
+    let Ok(m) = std::fs::symlink_metadata(dir) else {
+        return Ok(false);
+    };
+    if !m.is_dir() && !std::fs::metadata(dir).is_ok_and(|m| m.is_dir()) {
+        return Err(Error::file(dir, "exists and is a file, not a folder"));
+    }
+    if std::fs::symlink_metadata(dir.join(FOLDER_MARKER)).is_ok_and(|m| m.is_file()) {
+        return Ok(true);
+    }
+    let empty = std::fs::read_dir(dir)
+        .map_err(|e| Error::file(dir, e))?
+        .next()
+        .is_none();
+    if empty {
+        return Ok(false);
+    }
+    Err(Error::file(
+        dir,
+        format!(
+            "exists and holds files facemorph did not write (no {FOLDER_MARKER}): not written into; pick a new or empty folder"
+        ),
+    ))
+}
+
+/// Makes `dir` an output folder of `kind` ([`check_folder`], then created and marked).
+pub fn claim_folder(dir: &Path, kind: &str) -> Result<()> {
+    if check_folder(dir)? {
+        return Ok(());
+    }
+    std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, e))?;
+    let text = format!(
+        "{{\"facemorph\": \"{}\", \"kind\": \"{kind}\"}}\n",
+        env!("CARGO_PKG_VERSION")
+    );
+    write_in(dir, FOLDER_MARKER, |tmp| {
+        std::fs::write(tmp, text).map_err(|e| Error::file(tmp, e))
+    })
+}
+
+/// Refuses a file of an output folder that is a symbolic link (see [`write_in`]).
+pub fn not_a_link(path: &Path) -> Result<()> {
+    if std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink()) {
+        return Err(Error::file(
+            path,
+            "is a symbolic link inside the output folder: not followed, not replaced",
+        ));
+    }
+    Ok(())
+}
 
 /// Write through a temporary file beside `path` and rename it into place, so a killed run never
 /// leaves a half-written output under the real name. A symbolic link is followed on purpose (the
