@@ -10,7 +10,7 @@
 //!
 //! ```text
 //! layer 1: error
-//! layer 2: vec3 stats output similarity dense view
+//! layer 2: vec3 stats output similarity dense view flags
 //! layer 3: gpu
 //! layer 4: mesh
 //! layer 5: landmarks statismo
@@ -33,6 +33,7 @@ pub mod describe;
 pub mod error;
 pub mod eval;
 pub mod fit;
+pub mod flags;
 pub mod gp;
 pub mod gpu;
 pub mod kernel;

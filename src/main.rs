@@ -56,7 +56,11 @@ fn main() -> ExitCode {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
-    let r = match Cli::parse().command {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => clap_exit(e),
+    };
+    let r = match cli.command {
         Command::Prior(a) => cli::prior::run(a),
         Command::ExpressionFields(a) => cli::expressions::run(a),
         Command::Sample(a) => cli::sample::run(a),
@@ -76,7 +80,37 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");
-            ExitCode::FAILURE
+            if e.kind() == facemorph::error::ErrorKind::Usage {
+                ExitCode::from(2)
+            } else {
+                ExitCode::FAILURE
+            }
         }
     }
+}
+
+/// Help and version as clap prints them; a malformed command line as one line (`error: …`, its
+/// tips joined on, without the usage block) and exit 2, like every other refusal.
+fn clap_exit(e: clap::Error) -> ! {
+    use clap::error::ErrorKind as K;
+    if matches!(
+        e.kind(),
+        K::DisplayHelp | K::DisplayVersion | K::DisplayHelpOnMissingArgumentOrSubcommand
+    ) {
+        e.exit()
+    }
+    let text = e.render().to_string();
+    let parts: Vec<String> = text
+        .split("\n\n")
+        .map(|p| {
+            p.lines()
+                .map(str::trim)
+                .filter(|l| !l.is_empty())
+                .collect::<Vec<_>>()
+                .join(" ")
+        })
+        .filter(|p| !p.is_empty() && !p.starts_with("Usage:") && !p.starts_with("For more"))
+        .collect();
+    eprintln!("{}", parts.join("; "));
+    std::process::exit(2)
 }

@@ -40,11 +40,62 @@ pub fn rotation(axis: [f64; 3], angle: f64) -> [[f64; 3]; 3] {
     ]
 }
 
+/// The points' standard deviations along their principal axes, largest first (mm for mm).
+pub fn spread(points: &[[f64; 3]]) -> [f64; 3] {
+    let n = points.len().max(1) as f64;
+    let mut m = [0.0; 3];
+    for q in points {
+        for a in 0..3 {
+            m[a] += q[a] / n;
+        }
+    }
+    let mut cov = Mat::<f64>::zeros(3, 3);
+    for q in points {
+        for a in 0..3 {
+            for b in 0..3 {
+                cov[(a, b)] += (q[a] - m[a]) * (q[b] - m[b]) / n;
+            }
+        }
+    }
+    let mut s = match cov.svd() {
+        Ok(svd) => {
+            let s = svd.S().column_vector();
+            [s[0], s[1], s[2]].map(|v| v.max(0.0).sqrt())
+        }
+        Err(_) => [f64::NAN; 3],
+    };
+    s.sort_by(|a, b| b.total_cmp(a));
+    s
+}
+
+/// Why `points` cannot fix a similarity (all at one point, or on a line), or None. A spread
+/// below a thousandth of the largest (0.1 mm across 100 mm) counts as none.
+pub fn degenerate(points: &[[f64; 3]]) -> Option<&'static str> {
+    let s = spread(points);
+    let size = points.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+    if !s.iter().all(|v| v.is_finite()) {
+        Some("have no finite spread")
+    } else if s[0] <= 1e-9 * size.max(1e-300) || s[0] == 0.0 {
+        Some("all lie at one point")
+    } else if s[1] < 1e-3 * s[0] {
+        Some("all lie on a line")
+    } else {
+        None
+    }
+}
+
 fn umeyama(from: &[[f64; 3]], to: &[[f64; 3]], with_scale: bool) -> Result<Similarity> {
     if from.len() != to.len() || from.len() < 3 {
         return Err(Error::msg(
             "a similarity needs at least three corresponding points",
         ));
+    }
+    for (which, p) in [("source", from), ("target", to)] {
+        if let Some(why) = degenerate(p) {
+            return Err(Error::msg(format!(
+                "the {which} points of a similarity {why}: it needs three points not on a line"
+            )));
+        }
     }
     let n = from.len() as f64;
     let mean = |p: &[[f64; 3]]| {

@@ -818,7 +818,12 @@ fn special_output_paths_are_refused_and_left_as_they_were() {
     let devnull = Path::new("/dev/null");
     for out in [&fifo, &folder, &devnull.to_path_buf()] {
         let o = s(out);
-        let why = "not a regular file";
+        // A model is written only to a `.h5` path: /dev/null is refused while parsing.
+        let why = if out == devnull {
+            "must end in .h5"
+        } else {
+            "not a regular file"
+        };
         refused(
             &["prior", "--reference", &refp, "--config", &gauss, "-o", &o],
             &[&o, why],
@@ -840,11 +845,14 @@ fn special_output_paths_are_refused_and_left_as_they_were() {
         );
     }
     // relabel wrote straight to its output, so a FIFO blocked it forever.
-    for out in [&fifo_json, &folder] {
+    for (out, why) in [
+        (&fifo_json, "not a regular file"),
+        (&folder, "a landmark file must end in"),
+    ] {
         let o = s(out);
         refused(
             &["relabel", &ref_json, &o, "--ids", "a,b,c,d,e,f"],
-            &[&o, "not a regular file"],
+            &[&o, why],
             &[out],
         );
     }

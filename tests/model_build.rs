@@ -225,7 +225,9 @@ fn recovers_shape_and_expression_models_from_moved_registrations() {
         assert!(o.status.success(), "{args:?}: {err}");
         out
     };
-    let (d, model) = (dir.path().to_str().unwrap(), dir.path().join("model.h5"));
+    // Outputs apart from the registrations folder (inside it they are refused).
+    let outs = tempfile::tempdir().unwrap();
+    let (d, model) = (dir.path().to_str().unwrap(), outs.path().join("model.h5"));
     let out = fm(&[
         "build-model",
         "--registrations",
@@ -245,7 +247,7 @@ fn recovers_shape_and_expression_models_from_moved_registrations() {
     );
     let (gp, _) = facemorph::gp::file::read_gp(&model).unwrap();
     assert_eq!((gp.rank(), gp.n_points()), (10, reference.positions.len()));
-    let metrics = dir.path().join("metrics");
+    let metrics = outs.path().join("metrics");
     let table = fm(&[
         "eval",
         "model",

@@ -305,7 +305,9 @@ fn coord() -> impl Strategy<Value = f64> {
     prop_oneof![
         -1e6..1e6f64,
         -1.0..1.0f64,
-        any::<f64>().prop_filter("finite", |x| x.is_finite())
+        // What a mesh may hold: finite, and within MAX_COORDINATE (farther is refused).
+        any::<f64>().prop_filter("finite", |x| x.is_finite()
+            && x.abs() <= facemorph::mesh::MAX_COORDINATE)
     ]
 }
 

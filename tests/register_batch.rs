@@ -189,7 +189,7 @@ fn killed_run_resumes_to_identical_outputs_and_skips_corrupt_targets() {
     let leftovers: Vec<_> = std::fs::read_dir(d.join("resumed"))
         .unwrap()
         .filter_map(|e| e.ok())
-        .filter(|e| e.file_name().to_string_lossy().ends_with(".partial"))
+        .filter(|e| e.file_name().to_string_lossy().contains(".partial"))
         .collect();
     assert!(leftovers.is_empty(), "partial folders left behind");
 }

@@ -30,10 +30,10 @@ pub const PRIORS: [(&str, &str); 2] = [
 #[derive(Clone, Debug, clap::Args)]
 pub struct Setup {
     /// Vertices of the benchmark's reference (the example reference decimated, its border cropped).
-    #[arg(long, default_value_t = 10_000)]
+    #[arg(long, default_value_t = 10_000, value_parser = crate::flags::count(100, 100_000_000))]
     pub truth_size: usize,
     /// Rank of both priors of the known-truth benchmark.
-    #[arg(long, default_value_t = 300)]
+    #[arg(long, default_value_t = 300, value_parser = crate::flags::count(1, crate::gp::prior::MAX_RANK))]
     pub truth_rank: usize,
 }
 

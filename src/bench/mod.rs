@@ -122,6 +122,29 @@ pub fn pair_rows<R>(
     }
 }
 
+/// Ok when at least one run of `pairs` succeeded (a machine without a GPU fails the GPU runs),
+/// else the first run's error: a benchmark that measured nothing exits non-zero.
+pub fn any_succeeded<R>(pairs: &[Pair<R>]) -> crate::Result<()> {
+    let mut first = None;
+    for p in pairs {
+        for r in [&p.gpu, &p.cpu] {
+            match r {
+                Ok(_) => return Ok(()),
+                Err(e) => {
+                    first.get_or_insert_with(|| e.clone());
+                }
+            }
+        }
+    }
+    match first {
+        Some(e) => Err(crate::Error::msg(format!(
+            "no benchmark run succeeded (first: {})",
+            e.message().trim_start_matches("error: ")
+        ))),
+        None => Ok(()),
+    }
+}
+
 impl<R> Pair<R> {
     /// CPU twin time / GPU time, when both ran.
     pub fn ratio(&self, seconds: impl Fn(&R) -> f64) -> Option<f64> {

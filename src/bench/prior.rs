@@ -17,10 +17,10 @@ pub struct Setup {
     pub landmarks: PathBuf,
     #[arg(long, default_value = "assets/face-prior.toml")]
     pub config: PathBuf,
-    #[arg(long, default_value_t = 1000)]
+    #[arg(long, default_value_t = 1000, value_parser = crate::flags::count(1, crate::gp::prior::MAX_RANK), allow_negative_numbers = true)]
     pub rank: usize,
     /// Vertex counts to run (decimated from the reference; larger than it = full).
-    #[arg(long, value_delimiter = ',', default_value = "10000,1000000")]
+    #[arg(long, value_delimiter = ',', default_value = "10000,1000000", value_parser = crate::flags::count(100, 100_000_000))]
     pub sizes: Vec<usize>,
 }
 
@@ -132,9 +132,23 @@ pub fn compare(exe: &Path, s: &Setup) -> Vec<super::Pair<Run>> {
         .collect()
 }
 
+/// The setup's files read as a child would read them, so a bad one is the command's error (one
+/// line naming it) instead of a table of failed runs.
+pub fn check(s: &Setup) -> Result<()> {
+    let mesh = TriangleMesh::read(&s.reference)?;
+    let lms = crate::landmarks::read(&s.landmarks)?;
+    crate::landmarks::check_on_mesh(&s.landmarks, &lms, &mesh, 5.0)?;
+    let text = std::fs::read_to_string(&s.config).map_err(|e| crate::Error::file(&s.config, e))?;
+    let cfg = crate::kernel::config::PriorConfig::parse(&text).map_err(|e| e.in_file(&s.config))?;
+    cfg.kernel(Some(&lms[..]))
+        .map_err(|e| e.in_file(&s.config))?;
+    Ok(())
+}
+
 /// The benchmark's table: the face prior at each size on both backends, each in a child process
-/// of `exe`.
-pub fn report(exe: &Path, s: &Setup, out: &mut dyn FnMut(String)) {
+/// of `exe`; an error when the setup's files are bad or no run succeeded.
+pub fn report(exe: &Path, s: &Setup, out: &mut dyn FnMut(String)) -> Result<()> {
+    check(s)?;
     out(format!("machine: {}", super::machine()));
     out(format!(
         "face prior ({}), rank {}, pivoted Cholesky",
@@ -157,5 +171,7 @@ pub fn report(exe: &Path, s: &Setup, out: &mut dyn FnMut(String)) {
             r.backend
         )
     };
-    super::pair_rows(&compare(exe, s), row, |r| r.seconds, out);
+    let pairs = compare(exe, s);
+    super::pair_rows(&pairs, row, |r| r.seconds, out);
+    super::any_succeeded(&pairs)
 }

@@ -157,6 +157,7 @@ pub fn report(exe: &Path, s: &super::prior::Setup, out: &mut dyn FnMut(String)) 
             r.mean_distance
         )
     };
-    super::pair_rows(&compare(exe, s)?, row, |r| r.seconds, out);
-    Ok(())
+    let pairs = compare(exe, s)?;
+    super::pair_rows(&pairs, row, |r| r.seconds, out);
+    super::any_succeeded(&pairs)
 }

@@ -3,6 +3,7 @@
 
 use facemorph::bench::{self, prior::Setup};
 use facemorph::error::{Error, Result};
+use facemorph::flags::count;
 use facemorph::gpu::Backend;
 use std::path::PathBuf;
 
@@ -19,7 +20,8 @@ pub enum Args {
         /// A photo whose crops are the backgrounds (e.g. ../shared/data/images/astronaut.png).
         #[arg(long)]
         background: PathBuf,
-        #[arg(long, default_value_t = 10)]
+        /// Faces drawn and fitted (1–1000).
+        #[arg(long, default_value_t = 10, value_parser = count(1, 1000), allow_negative_numbers = true)]
         faces: usize,
         #[command(flatten)]
         settings: facemorph::fit::settings::Settings,
@@ -43,7 +45,7 @@ pub enum Args {
         #[command(flatten)]
         setup: Setup,
         /// Internal: run one measurement in this process.
-        #[arg(long, hide = true)]
+        #[arg(long, hide = true, value_parser = count(1, 100_000_000))]
         one: Option<usize>,
         #[arg(long, value_enum, default_value = "auto", hide = true)]
         backend: Backend,
@@ -58,8 +60,8 @@ pub enum Args {
     },
     /// Closest points of registration-like queries: the host twin on all threads vs the GPU stage.
     ClosestPoint {
-        /// Queries per mesh.
-        #[arg(short, default_value_t = 50_000)]
+        /// Queries per mesh (1–10000000).
+        #[arg(short, default_value_t = 50_000, value_parser = count(1, 10_000_000), allow_negative_numbers = true)]
         n: usize,
         /// Folder with menpo3d/james.obj (../shared/data); synthetic meshes without it.
         #[arg(long)]
@@ -71,7 +73,7 @@ pub enum Args {
         #[arg(long)]
         facekit: PathBuf,
         /// Crop to FaceKit vertices 0..N, as ict-targets did.
-        #[arg(long, default_value_t = facemorph::datasets::ict::FACE_VERTICES)]
+        #[arg(long, default_value_t = facemorph::datasets::ict::FACE_VERTICES, value_parser = count(100, 1_000_000))]
         face_vertices: usize,
         /// The built model (.h5).
         #[arg(long)]
@@ -81,11 +83,11 @@ pub enum Args {
         target: PathBuf,
         #[arg(long)]
         registration: PathBuf,
-        /// Leading components compared.
-        #[arg(long, default_value_t = 20)]
+        /// Leading components compared (1–1000).
+        #[arg(long, default_value_t = 20, value_parser = count(1, 1000))]
         components: usize,
         /// Output folder (ict-model.json, ict-model.png).
-        #[arg(short, long)]
+        #[arg(short, long, value_parser = facemorph::flags::output_folder)]
         output: PathBuf,
     },
 }
@@ -101,7 +103,10 @@ pub fn run(a: Args) -> Result<()> {
             background,
             faces,
             settings,
-        } => bench::fit::report(&model, &background, faces, &settings, &mut print),
+        } => {
+            settings.check()?;
+            bench::fit::report(&model, &background, faces, &settings, &mut print)
+        }
         Args::IctModel {
             facekit,
             face_vertices,
@@ -137,10 +142,7 @@ pub fn run(a: Args) -> Result<()> {
             println!("{}", bench::prior::measure(&setup, size, backend)?.line());
             Ok(())
         }
-        Args::Prior { setup, .. } => {
-            bench::prior::report(&own_exe()?, &setup, &mut print);
-            Ok(())
-        }
+        Args::Prior { setup, .. } => bench::prior::report(&own_exe()?, &setup, &mut print),
         Args::Register {
             setup,
             one_prior: Some(p),

@@ -11,7 +11,7 @@ pub struct Args {
     #[command(flatten)]
     build: Options,
     /// The model file to write (.h5, the BFM-2017 layout).
-    #[arg(short, long)]
+    #[arg(short, long, value_parser = facemorph::output::guard::h5_output)]
     output: PathBuf,
 }
 
@@ -36,6 +36,7 @@ impl build::Progress for Bar {
 }
 
 pub fn run(a: Args) -> Result<()> {
+    a.build.check_output("-o", &a.output)?;
     let bar = ProgressBar::new(0);
     bar.set_style(
         ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} {msg}")

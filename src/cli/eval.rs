@@ -29,7 +29,7 @@ pub enum Args {
         #[command(flatten)]
         metrics: facemorph::model::metrics::Options,
         /// Output folder.
-        #[arg(short, long)]
+        #[arg(short, long, value_parser = facemorph::flags::output_folder)]
         output: PathBuf,
     },
 }
@@ -79,6 +79,8 @@ pub fn run(a: Args) -> Result<()> {
             metrics,
             output,
         } => {
+            build.check_output("-o", &output)?;
+            facemorph::output::check_folder(&output)?;
             let c = facemorph::model::metrics::evaluate(
                 &build,
                 &metrics,

@@ -30,15 +30,28 @@ pub struct Args {
     /// Use only these vertices of the rig (e.g. the face area, "0-9408" for ICT FaceKit).
     #[arg(long)]
     keep_vertices: Option<String>,
-    #[arg(short, long)]
+    #[arg(short, long, value_parser = facemorph::flags::output_folder)]
     output: PathBuf,
 }
 
 pub fn run(a: Args) -> Result<()> {
+    let mut inputs = vec![
+        ("--prior", a.prior.as_path()),
+        ("--reference-landmarks", &a.reference_landmarks),
+        ("--neutral", &a.neutral),
+        ("--expressions", &a.expressions),
+    ];
+    inputs.extend(a.landmarks.as_deref().map(|p| ("--landmarks", p)));
+    facemorph::output::guard::apart(&[("-o", &a.output)], &inputs)?;
+    facemorph::output::check_folder(&a.output)?;
     let (gp, _) = read_gp(&a.prior)?;
     let ref_lms = landmarks::read(&a.reference_landmarks)?;
     let lms = match (a.landmarks, a.landmark_vertices) {
-        (Some(p), None) => NeutralLandmarks::Points(landmarks::read(&p)?),
+        (Some(p), None) => {
+            let l = landmarks::read_3d(&p)?;
+            landmarks::check_3d(&p, &l)?;
+            NeutralLandmarks::Points(l)
+        }
         (None, Some(spec)) => NeutralLandmarks::Vertices(spec),
         _ => facemorph::bail!(
             "give the neutral's landmarks with exactly one of --landmarks or --landmark-vertices"

@@ -16,13 +16,15 @@ pub struct Args {
     #[command(flatten)]
     options: GenOptions,
     /// Crop to FaceKit vertices 0..N (9409: the full face area; 6706: the narrow one).
-    #[arg(long, default_value_t = FACE_VERTICES)]
+    #[arg(long, default_value_t = FACE_VERTICES, value_parser = facemorph::flags::count(100, 1_000_000))]
     face_vertices: usize,
-    #[arg(short, long)]
+    #[arg(short, long, value_parser = facemorph::flags::output_folder)]
     output: PathBuf,
 }
 
 pub fn run(a: Args) -> Result<()> {
+    facemorph::output::guard::apart(&[("-o", &a.output)], &[("--facekit", &a.facekit)])?;
+    facemorph::output::check_folder(&a.output)?;
     let t0 = Instant::now();
     let kit = ict::load(&a.facekit, a.face_vertices)?;
     println!(

@@ -14,14 +14,22 @@ pub struct Args {
     /// Where those landmarks are observed (same ids).
     #[arg(long)]
     targets: PathBuf,
-    /// Landmark noise variance in mm² where the target file gives none.
-    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    /// Landmark noise variance in mm² where the target file gives none (above 0, at most 10000).
+    #[arg(long, default_value_t = 1.0, value_parser = facemorph::flags::positive(1e4), allow_negative_numbers = true)]
     noise: f64,
-    #[arg(short, long)]
+    #[arg(short, long, value_parser = facemorph::output::guard::h5_output)]
     output: PathBuf,
 }
 
 pub fn run(a: Args) -> Result<()> {
+    facemorph::output::guard::apart(
+        &[("-o", &a.output)],
+        &[
+            ("MODEL", &a.model),
+            ("--landmarks", &a.landmarks),
+            ("--targets", &a.targets),
+        ],
+    )?;
     let o = condition_files(&a.model, &a.landmarks, &a.targets, a.noise, &a.output)?;
     for w in &o.warnings {
         eprintln!("warning: {w}");

@@ -12,12 +12,19 @@ use std::time::Instant;
 pub struct Args {
     #[command(flatten)]
     prior: Options,
-    #[arg(short, long)]
+    #[arg(short, long, value_parser = facemorph::output::guard::h5_output)]
     output: PathBuf,
 }
 
 pub fn run(a: Args) -> Result<()> {
     let o = a.prior;
+    let mut inputs = vec![
+        ("--reference", o.reference.as_path()),
+        ("--config", &o.config),
+    ];
+    inputs.extend(o.landmarks.as_deref().map(|p| ("--landmarks", p)));
+    inputs.extend(o.expressions.as_deref().map(|p| ("--expressions", p)));
+    facemorph::output::guard::apart(&[("-o", &a.output)], &inputs)?;
     let t = Instant::now();
     let bar = ProgressBar::new(o.rank as u64);
     bar.set_style(
@@ -33,6 +40,9 @@ pub fn run(a: Args) -> Result<()> {
     });
     bar.finish_and_clear();
     let built = built?;
+    for w in &built.warnings {
+        eprintln!("warning: {w}");
+    }
     let secs = t.elapsed().as_secs_f64();
     let info = built.model_info(&o);
     let report = built.report;

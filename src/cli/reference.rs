@@ -15,11 +15,20 @@ pub struct Args {
     /// 68 landmarks of a real face in mm (james.ljson) that set the size.
     #[arg(long)]
     size_from: PathBuf,
-    #[arg(short, long)]
+    #[arg(short, long, value_parser = facemorph::flags::output_folder)]
     output: PathBuf,
 }
 
 pub fn run(a: Args) -> Result<()> {
+    facemorph::output::guard::apart(
+        &[("-o", &a.output)],
+        &[
+            ("--template", &a.template),
+            ("--landmarks", &a.landmarks),
+            ("--size-from", &a.size_from),
+        ],
+    )?;
+    facemorph::output::check_folder(&a.output)?;
     let p = prepare(&a.template, &a.landmarks, &a.size_from)?;
     let (mp, lp) = write(&p, &a.output)?;
     let (lo, hi) = p.mesh.bounding_box();

@@ -10,12 +10,14 @@ use std::path::PathBuf;
 #[derive(clap::Args)]
 pub struct Args {
     input: PathBuf,
+    #[arg(value_parser = facemorph::output::guard::landmarks_output)]
     output: PathBuf,
     #[arg(long)]
     ids: String,
 }
 
 pub fn run(a: Args) -> Result<()> {
+    facemorph::output::guard::apart(&[("OUTPUT", &a.output)], &[("INPUT", &a.input)])?;
     let lms = landmarks::read(&a.input)?;
     let out = relabel(lms, &a.ids).map_err(|e| e.in_file(&a.input))?;
     write_atomic(&a.output, |t| landmarks::write(t, &out))?;

@@ -11,6 +11,7 @@ use std::path::PathBuf;
 #[derive(clap::Args)]
 pub struct Args {
     model: PathBuf,
+    /// Samples to draw (at most 100000; more than 1000 need --force).
     #[arg(short, default_value_t = 8, allow_negative_numbers = true)]
     n: usize,
     /// Write more than 1000 samples.
@@ -19,11 +20,13 @@ pub struct Args {
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Output folder.
-    #[arg(short, long)]
+    #[arg(short, long, value_parser = facemorph::flags::output_folder)]
     output: PathBuf,
 }
 
 pub fn run(a: Args) -> Result<()> {
+    facemorph::output::guard::apart(&[("-o", &a.output)], &[("MODEL", &a.model)])?;
+    facemorph::output::check_folder(&a.output)?;
     let png = if model::file::is_momo_file(&a.model)? {
         let momo = model::file::read_momo(&a.model)?;
         model::sample::write_samples(&momo, a.n, a.seed, &a.output, a.force)?

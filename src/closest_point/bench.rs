@@ -3,7 +3,7 @@
 
 use super::gpu::{closest_all_auto, ClosestPointGpu};
 use super::SurfaceIndex;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::mesh::TriangleMesh;
 use rand::rngs::StdRng;
 use rand::SeedableRng;
@@ -101,11 +101,14 @@ pub fn queries(n: usize, shared_data: Option<&Path>) -> Result<Vec<Figures>> {
 }
 
 /// The average face template scaled to a face-sized box (its file is in units of ~1e5) and the
-/// real scan, from the shared data folder (`menpo3d/`); a synthetic 160 × 160 curved grid when
-/// neither is there.
+/// real scan, from the shared data folder (`menpo3d/`); a synthetic 160 × 160 curved grid when no
+/// folder is given. A folder that is missing or holds neither is an error, not the grid.
 pub fn meshes(shared_data: Option<&Path>) -> Result<Vec<(String, TriangleMesh)>> {
     let mut out = Vec::new();
     if let Some(dir) = shared_data {
+        if !dir.is_dir() {
+            return Err(Error::file(dir, "--data: not a folder"));
+        }
         let template = dir.join("menpo3d/template.ply");
         if template.is_file() {
             let m = TriangleMesh::read(&template)?;
@@ -119,6 +122,12 @@ pub fn meshes(shared_data: Option<&Path>) -> Result<Vec<(String, TriangleMesh)>>
         let james = dir.join("menpo3d/james.obj");
         if james.is_file() {
             out.push(("menpo3d james scan".into(), TriangleMesh::read(&james)?));
+        }
+        if out.is_empty() {
+            return Err(Error::file(
+                dir,
+                "--data: holds neither menpo3d/template.ply nor menpo3d/james.obj",
+            ));
         }
     }
     if out.is_empty() {

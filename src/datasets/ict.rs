@@ -23,7 +23,7 @@ use crate::error::{Error, Result};
 use crate::landmarks::{self, Landmark};
 use crate::mesh::obj::read_vertex_prefix;
 use crate::mesh::TriangleMesh;
-use crate::output::write_atomic;
+use crate::output::write_in;
 use crate::vec3::dist2;
 use rand::seq::index::sample;
 use rand::{Rng, SeedableRng};
@@ -57,24 +57,25 @@ pub struct FaceKit {
 /// How many targets to draw and how (also options of `facemorph ict-targets`).
 #[derive(Clone, Debug, clap::Args)]
 pub struct GenOptions {
-    #[arg(short, default_value_t = 20)]
+    /// Identities to draw (1–1000; every target is kept in memory until written).
+    #[arg(short, default_value_t = 20, value_parser = crate::flags::count(1, 1000), allow_negative_numbers = true)]
     pub n: usize,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// How many targets get a hole (10–15 mm radius) and vertex noise.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 4, value_parser = crate::flags::count(0, 1000))]
     pub holes: usize,
-    /// σ (mm) of the Gaussian vertex noise on the holed targets.
-    #[arg(long, default_value_t = 0.1)]
+    /// σ (mm, 0–10) of the Gaussian vertex noise on the holed targets.
+    #[arg(long, default_value_t = 0.1, value_parser = crate::flags::float(0.0, 10.0), allow_negative_numbers = true)]
     pub noise: f64,
     /// Training pairs for an expression model: every identity is drawn neutral as
     /// `ict-NNN_neutral`, and the first M of them also with expressions (`ict-NNN_exprK`, the
     /// same identity with 1–3 blendshapes at weights 0.5–1), as `build-model` pairs them.
     /// 0: the mixed set above.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = crate::flags::count(0, 1000))]
     pub expressions_of: usize,
-    /// Expression targets per identity with --expressions-of.
-    #[arg(long, default_value_t = 3)]
+    /// Expression targets per identity with --expressions-of (1–10).
+    #[arg(long, default_value_t = 3, value_parser = crate::flags::count(1, 10))]
     pub expressions_each: usize,
 }
 
@@ -461,15 +462,14 @@ pub fn generate(kit: &FaceKit, o: &GenOptions) -> Result<Vec<Synthetic>> {
 
 /// Each target as `DIR/<name>.ply` (mm), `<name>.json` (68 landmarks) and `<name>.truth.json`.
 pub fn write(targets: &[Synthetic], dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, e))?;
+    crate::output::claim_folder(dir, "ict-targets")?;
     for t in targets {
-        let mesh_path = dir.join(format!("{}.ply", t.name));
-        write_atomic(&mesh_path, |tmp| t.mesh.write(tmp))?;
-        let lm_path = dir.join(format!("{}.json", t.name));
-        write_atomic(&lm_path, |tmp| landmarks::write(tmp, &t.landmarks))?;
-        let truth_path = dir.join(format!("{}.truth.json", t.name));
+        write_in(dir, &format!("{}.ply", t.name), |tmp| t.mesh.write(tmp))?;
+        write_in(dir, &format!("{}.json", t.name), |tmp| {
+            landmarks::write(tmp, &t.landmarks)
+        })?;
         let text = serde_json::to_string_pretty(&t.truth).map_err(|e| Error::msg(e.to_string()))?;
-        write_atomic(&truth_path, |tmp| {
+        write_in(dir, &format!("{}.truth.json", t.name), |tmp| {
             std::fs::write(tmp, &text).map_err(|e| Error::file(tmp, e))
         })?;
     }

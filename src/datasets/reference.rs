@@ -191,6 +191,19 @@ pub fn prepare(template: &Path, template_landmarks: &Path, size_from: &Path) -> 
             format!("expected the 68 iBUG landmarks, found {}", lms.len()),
         ));
     }
+    // The template is in its own units: on it means within 3% of its size (7 mm on a face).
+    let (lo, hi) = mesh.bounding_box();
+    let diagonal = crate::vec3::dist2(lo, hi).sqrt();
+    landmarks::check_on_mesh(template_landmarks, &lms, &mesh, 0.03 * diagonal).map_err(|e| {
+        Error::file(
+            template_landmarks,
+            format!(
+                "{} (3% of the template's size): these are not landmarks of {}",
+                e.message(),
+                template.display()
+            ),
+        )
+    })?;
     let james = landmarks::read(size_from)?;
     if james.len() != 68 {
         return Err(Error::file(
@@ -223,6 +236,12 @@ pub fn prepare(template: &Path, template_landmarks: &Path, size_from: &Path) -> 
             format!("scaling the template to these landmarks gives a degenerate mesh ({e})"),
         )
     })?;
+    landmarks::size::check_face_size(Some(&mesh), None).map_err(|why| {
+        Error::file(
+            template_landmarks,
+            format!("the template scaled by these landmarks: {why} (refused)"),
+        )
+    })?;
     let pts: Vec<[f64; 3]> = landmarks.iter().map(|x| x.point).collect();
     Ok(Prepared {
         mesh,
@@ -233,9 +252,11 @@ pub fn prepare(template: &Path, template_landmarks: &Path, size_from: &Path) -> 
 
 /// `DIR/reference.ply` and `DIR/reference.json`; returns their paths.
 pub fn write(p: &Prepared, dir: &Path) -> Result<(PathBuf, PathBuf)> {
-    std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, e))?;
+    crate::output::claim_folder(dir, "reference")?;
     let mp = dir.join("reference.ply");
     let lp = dir.join("reference.json");
+    crate::output::not_a_link(&mp)?;
+    crate::output::not_a_link(&lp)?;
     write_atomic(&mp, |t| p.mesh.write(t))?;
     write_atomic(&lp, |t| landmarks::write(t, &p.landmarks))?;
     Ok((mp, lp))

@@ -116,6 +116,7 @@ pub fn read_reference(path: &Path) -> Result<TriangleMesh> {
 
 pub(crate) fn write_json(path: &Path, v: &impl Serialize) -> Result<()> {
     let text = serde_json::to_string_pretty(v).map_err(|e| Error::msg(e.to_string()))?;
+    crate::output::not_a_link(path)?;
     write_atomic(path, |tmp| {
         std::fs::write(tmp, &text).map_err(|e| Error::file(tmp, e))
     })

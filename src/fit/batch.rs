@@ -1,12 +1,15 @@
 //! `facemorph fit` over one photo or a folder of photos: the model is read once, each photo's fit
-//! folder is written beside the others under a temporary name and renamed into place, so a folder
-//! that exists under its real name is complete; `--resume` keeps those and `--shard i/n` takes
-//! every n-th photo.
+//! folder is a result folder ([`crate::output::result`]: written under a temporary name, marked
+//! with its recipe, renamed into place, and never put over a folder facemorph did not write);
+//! `--resume` keeps those that are complete and of the same recipe, and `--shard i/n` takes every
+//! n-th photo.
 
 use super::chain::Observer;
 use super::face::FitModel;
 use super::run::{self, Options};
 use crate::error::{Error, Result};
+use crate::output::guard;
+use crate::output::result::{self, Recipe};
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Clone, Debug)]
@@ -23,18 +26,19 @@ pub struct Batch {
     #[arg(long)]
     pub landmarks: Option<PathBuf>,
     /// Output: the fit folder (one photo) or the folder of fit folders (one per photo stem).
-    #[arg(short, long)]
+    #[arg(short, long, value_parser = crate::flags::output_folder)]
     pub output: PathBuf,
     /// JSON mapping photo landmark ids to model landmark ids or vertex indices.
     #[arg(long)]
     pub mapping: Option<PathBuf>,
     #[command(flatten)]
     pub settings: super::settings::Settings,
-    /// Keep fit folders that are complete.
+    /// Keep fit folders that are complete and were made from the same files and settings (the
+    /// rest are fitted again, saying why).
     #[arg(long)]
     pub resume: bool,
-    /// Only every n-th photo, starting at i (i/n).
-    #[arg(long)]
+    /// Only every n-th photo of a folder, starting at i (i/n).
+    #[arg(long, value_parser = crate::flags::shard_text)]
     pub shard: Option<String>,
 }
 
@@ -54,6 +58,12 @@ pub fn jobs(b: &Batch) -> Result<Vec<Job>> {
             .landmarks
             .clone()
             .ok_or_else(|| Error::file(&b.image, "no --landmarks given for this photo"))?;
+        if b.shard.is_some() {
+            return Err(Error::usage(format!(
+                "--shard splits a folder of photos; {} is one photo",
+                b.image.display()
+            )));
+        }
         let name = b
             .image
             .file_stem()
@@ -80,10 +90,8 @@ pub fn jobs(b: &Batch) -> Result<Vec<Job>> {
         if !IMAGE_EXT.contains(&ext.as_str()) {
             continue;
         }
-        let stem = p
-            .file_stem()
-            .map(|s| s.to_string_lossy().to_string())
-            .unwrap_or_default();
+        let raw = p.file_stem().unwrap_or_default();
+        let stem = raw.to_string_lossy().to_string();
         let Some(landmarks) = LANDMARK_EXT
             .iter()
             .map(|e| b.image.join(format!("{stem}.{e}")))
@@ -95,13 +103,22 @@ pub fn jobs(b: &Batch) -> Result<Vec<Job>> {
             );
             continue;
         };
+        let (name, mapped) = crate::output::name::result_name(raw);
+        if mapped {
+            eprintln!(
+                "warning: {}: its stem '{stem}' is not a plain folder name; its fit goes to {}",
+                p.display(),
+                b.output.join(&name).display()
+            );
+        }
         out.push(Job {
-            output: b.output.join(&stem),
-            name: stem,
+            output: b.output.join(&name),
+            name,
             image: p,
             landmarks,
         });
     }
+    crate::output::name::check_unique(out.iter().map(|j| (j.name.as_str(), j.image.as_path())))?;
     if out.is_empty() {
         return Err(Error::file(
             &b.image,
@@ -120,9 +137,54 @@ pub fn jobs(b: &Batch) -> Result<Vec<Job>> {
     Ok(out)
 }
 
-/// A complete fit folder (its `fit.json` reads back with its images).
-pub fn complete(dir: &Path) -> bool {
-    super::result::read(dir).is_ok()
+/// Whether `dir` holds a complete fit made by `recipe`: its marker's recipe and file sums match
+/// and its `fit.json` reads back with its images. Err says why not.
+pub fn current(dir: &Path, recipe: &Recipe) -> std::result::Result<(), String> {
+    result::check_current(dir, recipe)?;
+    super::result::read(dir)
+        .map(|_| ())
+        .map_err(|e| e.to_string())
+}
+
+/// What shapes a fit: the model, photo, landmarks and mapping by contents, and every setting.
+pub fn recipe(model: &Recipe, job: &Job) -> Result<Recipe> {
+    let mut r = model.clone();
+    r.file("--image", &job.image)?;
+    r.file("--landmarks", &job.landmarks)?;
+    Ok(r)
+}
+
+/// The recipe's part that all photos of a batch share.
+fn batch_recipe(b: &Batch) -> Result<Recipe> {
+    let mut r = Recipe::new("fit");
+    r.file("--model", &b.model)?;
+    if let Some(m) = &b.mapping {
+        r.file("--mapping", m)?;
+    }
+    r.options(&b.settings, &[]);
+    Ok(r)
+}
+
+/// Refuses, before any work, fit folders that are, contain or lie inside an input, and (for
+/// one photo) an output that is not facemorph's to replace.
+fn check_outputs(b: &Batch, jobs: &[Job]) -> Result<()> {
+    let mut inputs: Vec<(&str, &Path)> = vec![("--model", &b.model), ("--image", &b.image)];
+    if let Some(m) = &b.mapping {
+        inputs.push(("--mapping", m));
+    }
+    for j in jobs {
+        inputs.push(("--landmarks", &j.landmarks));
+    }
+    guard::apart(&[("-o", &b.output)], &inputs)?;
+    if !b.image.is_dir() {
+        result::check_replaceable(&b.output)?;
+    } else if b.output.exists() && !b.output.is_dir() {
+        return Err(Error::file(
+            &b.output,
+            "exists and is a file, not a folder: the output of a folder of photos is a folder",
+        ));
+    }
+    Ok(())
 }
 
 pub fn load_model(path: &Path, fitting_vertices: usize) -> Result<FitModel> {
@@ -149,40 +211,24 @@ pub fn read_photo(path: &Path) -> Result<image::RgbImage> {
     Ok(img.to_rgb8())
 }
 
-/// Fits one job into its folder (written under a temporary name, then renamed).
+/// Fits one job into its folder (written under a temporary name, then renamed into place).
 pub fn fit_one(
     model: &FitModel,
     model_path: &Path,
     job: &Job,
+    recipe: &Recipe,
     o: &Options,
     observer: &dyn Observer,
 ) -> Result<run::Fit> {
+    // A folder that is not facemorph's is never replaced: say so before the work.
+    result::check_replaceable(&job.output)?;
     let photo = read_photo(&job.image)?;
     let lms = crate::landmarks::read_2d(&job.landmarks)?;
     let fit = run::fit(model, &photo, &job.image, &lms, &job.landmarks, o, observer)?;
-    let parent = job
-        .output
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(parent).map_err(|e| Error::file(parent, e))?;
-    let name = job
-        .output
-        .file_name()
-        .map(|s| s.to_string_lossy().to_string())
-        .unwrap_or_else(|| "fit".into());
-    let tmp = parent.join(format!(".{name}.partial-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&tmp);
-    let r = super::folder::write(&tmp, &fit, model, model_path, &photo).and_then(|()| {
-        if job.output.exists() {
-            std::fs::remove_dir_all(&job.output).map_err(|e| Error::file(&job.output, e))?;
-        }
-        std::fs::rename(&tmp, &job.output).map_err(|e| Error::file(&job.output, e))
-    });
-    if r.is_err() {
-        let _ = std::fs::remove_dir_all(&tmp);
-    }
-    r.map(|()| fit)
+    result::publish(&job.output, recipe, |tmp| {
+        super::folder::write(tmp, &fit, model, model_path, &photo)
+    })?;
+    Ok(fit)
 }
 
 /// How one photo of a batch ended.
@@ -207,7 +253,12 @@ pub trait Progress {
 /// photo's own error.
 pub fn run(b: &Batch, progress: &dyn Progress) -> Result<usize> {
     let jobs = jobs(b)?;
+    check_outputs(b, &jobs)?;
     let model = load_model(&b.model, b.settings.fitting_vertices)?;
+    let shared = batch_recipe(b)?;
+    if b.image.is_dir() {
+        result::remove_stale_partials(&b.output, None);
+    }
     if model.color_prior {
         eprintln!(
             "note: {} has no colour model; fitting with the colour prior",
@@ -217,12 +268,35 @@ pub fn run(b: &Batch, progress: &dyn Progress) -> Result<usize> {
     let o = b.settings.options(b.mapping.clone());
     let mut failed = 0;
     for job in &jobs {
-        let outcome = if b.resume && complete(&job.output) {
+        let recipe = match recipe(&shared, job) {
+            Ok(r) => r,
+            Err(e) => {
+                failed += 1;
+                if jobs.len() == 1 {
+                    return Err(e);
+                }
+                progress.finished(job, &Outcome::Failed(e));
+                continue;
+            }
+        };
+        let kept = match b.resume && job.output.exists() {
+            true => current(&job.output, &recipe),
+            false => Err(String::new()),
+        };
+        let outcome = if kept.is_ok() {
             Outcome::Kept
         } else {
+            if let Err(why) = kept.as_ref().map_err(|w| w.as_str()) {
+                if !why.is_empty() {
+                    eprintln!(
+                        "warning: {}: the kept fit is not usable ({why}); fitting it again",
+                        job.output.display()
+                    );
+                }
+            }
             let observer = progress.observer(job);
             let t = std::time::Instant::now();
-            match fit_one(&model, &b.model, job, &o, observer.as_ref()) {
+            match fit_one(&model, &b.model, job, &recipe, &o, observer.as_ref()) {
                 Ok(fit) => Outcome::Fitted {
                     fit: Box::new(fit),
                     seconds: t.elapsed().as_secs_f64(),

@@ -31,6 +31,10 @@ use std::sync::Arc;
 /// vs 1.17°, landmarks 1.54 vs 2.04 px.
 pub const IMAGE_WEIGHT: f64 = 0.05;
 
+/// The smallest face a photo's landmarks may span (px, the longer side of their box): fewer is
+/// landmarks bunched at a point, which no pose explains.
+pub const MIN_FACE_PX: f64 = 8.0;
+
 /// The MAP steps' gradients come from the fitting image downsampled by this factor.
 const REFINE_FACTOR: u32 = 2;
 
@@ -326,6 +330,23 @@ pub fn fit(
         ));
     }
     let points: Vec<[f64; 2]> = used.iter().map(|(_, p, _)| *p).collect();
+    let span = |a: usize| {
+        let (lo, hi) = points.iter().fold((f64::MAX, f64::MIN), |(lo, hi), p| {
+            (lo.min(p[a]), hi.max(p[a]))
+        });
+        hi - lo
+    };
+    let extent = span(0).max(span(1));
+    if extent.is_nan() || extent < MIN_FACE_PX {
+        return Err(Error::file(
+            landmarks_path,
+            format!(
+                "its {} landmarks span only {extent:.2} px of the photo: too small a face to fit \
+                 (at least {MIN_FACE_PX} px; degenerate landmarks?)",
+                points.len()
+            ),
+        ));
+    }
     let crop = Crop::around(&points, o.face_px, o.size);
     let image = crop.resample(photo);
     let in_crop: Vec<[f64; 2]> = points.iter().map(|p| crop.to_crop(*p)).collect();

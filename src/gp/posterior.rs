@@ -329,6 +329,10 @@ pub fn landmark_observations(
 /// The largest distance (mm) a face's landmark plausibly lies from a face model's mean.
 pub const PLAUSIBLE_RESIDUAL_MM: f64 = 100.0;
 
+/// Targets farther than this from the model mean (mm, 10 km: no unit mix-up of a face's
+/// landmarks gets there) are refused, not warned about, and nothing is written.
+pub const MAX_RESIDUAL_MM: f64 = 1e7;
+
 /// Per observation: the distance (mm) from the observed point to the model's mean there (target
 /// − model mean at the landmark).
 pub fn landmark_residuals(gp: &LowRankGp, obs: &[Observation]) -> Vec<f64> {
@@ -425,6 +429,20 @@ pub fn condition_files(
         warnings.push(format!("{}: {w}", targets.display()));
     }
     let obs = landmark_observations(&gp, &r, &t, noise, targets)?;
+    let residuals = landmark_residuals(&gp, &obs);
+    if let Some(i) =
+        (0..residuals.len()).find(|&i| residuals[i].is_nan() || residuals[i] > MAX_RESIDUAL_MM)
+    {
+        return Err(Error::file(
+            targets,
+            format!(
+                "landmark '{}' is {} mm from the model mean, farther than {MAX_RESIDUAL_MM} mm: \
+                 not a face in the model's millimetres",
+                t.get(i).map_or("?", |t| t.id.as_str()),
+                crate::landmarks::size::mm(residuals[i]),
+            ),
+        ));
+    }
     if let Err(w) = check_residuals(&gp, &t, &obs) {
         warnings.push(format!("{}: {w}", targets.display()));
     }

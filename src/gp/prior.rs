@@ -20,6 +20,9 @@ pub enum Method {
     Nystrom,
 }
 
+/// The largest `--rank` (and `--inducing`): ten times the paper's face prior.
+pub const MAX_RANK: usize = 10_000;
+
 /// What a prior is built from (also the options of `facemorph prior`).
 #[derive(Clone, Debug, clap::Args)]
 pub struct Options {
@@ -33,16 +36,16 @@ pub struct Options {
     #[arg(long)]
     pub config: PathBuf,
     /// Number of basis functions to keep (the paper uses 1000 for a face).
-    #[arg(long, default_value_t = 1000, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 1000, value_parser = crate::flags::count(1, MAX_RANK), allow_negative_numbers = true)]
     pub rank: usize,
     /// Stop earlier, once this fraction of the total variance is captured (e.g. 0.99).
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, value_parser = crate::flags::positive(1.0), allow_negative_numbers = true)]
     pub variance: Option<f64>,
     /// Low-rank method.
     #[arg(long, value_enum, default_value = "pivoted-cholesky")]
     pub method: Method,
     /// Inducing vertices for --method nystrom (default: 2/3 of the rank).
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, value_parser = crate::flags::count(1, MAX_RANK), allow_negative_numbers = true)]
     pub inducing: Option<usize>,
     /// Where kernel entries are evaluated.
     #[arg(long, value_enum, default_value = "auto")]
@@ -60,6 +63,9 @@ pub struct Built {
     pub kernel: String,
     /// The config file's text, recorded in the model file.
     pub config: String,
+    /// Odd but usable input, one line each naming the file (a reference whose size is no face
+    /// in millimetres).
+    pub warnings: Vec<String>,
 }
 
 /// Build the prior (no file written). `progress` sees pivoted Cholesky's steps.
@@ -84,6 +90,10 @@ pub fn build(o: &Options, progress: impl FnMut(&Progress)) -> Result<Built> {
     let kernel = cfg
         .kernel(lms.as_deref())
         .map_err(|e| e.in_file(&o.config))?;
+    let mut warnings = vec![];
+    if let Err(why) = landmarks::size::check_face_size(Some(&mesh), lms.as_deref()) {
+        warnings.push(format!("{}: {why}", o.reference.display()));
+    }
     let expressions = match &o.expressions {
         Some(dir) => Some(read_expression_fields(dir, &mesh)?),
         None => None,
@@ -119,6 +129,7 @@ pub fn build(o: &Options, progress: impl FnMut(&Progress)) -> Result<Built> {
             report,
             kernel: kernel.describe(),
             config: config_text,
+            warnings,
         });
     };
     // The expression part is low rank by construction: it joins the face prior's low-rank
@@ -140,6 +151,7 @@ pub fn build(o: &Options, progress: impl FnMut(&Progress)) -> Result<Built> {
         report,
         kernel,
         config: config_text,
+        warnings,
     })
 }
 

@@ -3,7 +3,7 @@
 use super::LowRankGp;
 use crate::error::{Error, Result};
 use crate::mesh::TriangleMesh;
-use crate::output::write_atomic;
+use crate::output::write_in;
 use crate::render::preview::{contact_sheet_colored, View};
 use rand::rngs::StdRng;
 use rand::SeedableRng;
@@ -11,9 +11,13 @@ use std::path::{Path, PathBuf};
 
 /// Above this many samples a caller must confirm (`force`): each is a whole mesh on disk.
 pub const CONFIRM_ABOVE: usize = 1000;
+/// The most samples one call writes, even with `force`.
+pub const MAX_SAMPLES: usize = 100_000;
+/// Samples drawn on the contact sheet after the mean (the rest are only written).
+pub const SHEET_SAMPLES: usize = 15;
 
-/// Writes `DIR/sample-NNN.ply` for `n` draws (seeded) and `DIR/contact-sheet.png`; returns the
-/// sheet's path.
+/// Writes `DIR/sample-NNN.ply` for `n` draws (seeded) and `DIR/contact-sheet.png` (the mean and
+/// the first [`SHEET_SAMPLES`]); returns the sheet's path.
 pub fn write_samples(
     gp: &LowRankGp,
     n: usize,
@@ -27,7 +31,8 @@ pub fn write_samples(
 }
 
 /// [`write_samples`] for any model: `mean` first on the sheet, then `n` meshes from `draw`
-/// (seeded with `seed`). Meshes with vertex colours are written and drawn in colour.
+/// (seeded with `seed`). Meshes with vertex colours are written and drawn in colour. Each mesh
+/// is written as it is drawn and only the sheet's few are kept, so memory stays flat in `n`.
 pub fn write_sample_meshes(
     mean: TriangleMesh,
     n: usize,
@@ -36,6 +41,11 @@ pub fn write_sample_meshes(
     force: bool,
     mut draw: impl FnMut(&mut StdRng) -> TriangleMesh,
 ) -> Result<PathBuf> {
+    if n > MAX_SAMPLES {
+        return Err(Error::usage(format!(
+            "-n {n}: at most {MAX_SAMPLES} samples are written, even with --force"
+        )));
+    }
     if n > CONFIRM_ABOVE && !force {
         let bytes = mean.to_ply_bytes().len() as f64 * n as f64;
         crate::bail!(
@@ -43,16 +53,17 @@ pub fn write_sample_meshes(
             bytes / 1e9
         );
     }
-    std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, e))?;
+    crate::output::claim_folder(dir, "samples")?;
     let mut rng = StdRng::seed_from_u64(seed);
     let mut meshes = vec![mean];
     let mut labels = vec!["mean".to_string()];
     for i in 0..n {
         let mesh = draw(&mut rng);
-        let path = dir.join(format!("sample-{i:03}.ply"));
-        write_atomic(&path, |tmp| mesh.write(tmp))?;
-        meshes.push(mesh);
-        labels.push(format!("sample {i}"));
+        write_in(dir, &format!("sample-{i:03}.ply"), |tmp| mesh.write(tmp))?;
+        if i < SHEET_SAMPLES {
+            meshes.push(mesh);
+            labels.push(format!("sample {i}"));
+        }
     }
     let refs: Vec<_> = meshes
         .iter()
@@ -70,7 +81,7 @@ pub fn write_sample_meshes(
     let cols = (refs.len() as f64).sqrt().ceil() as u32;
     let sheet = contact_sheet_colored(&refs, &colors, &labels, cols, 320, &View::default());
     let png = dir.join("contact-sheet.png");
-    write_atomic(&png, |tmp| {
+    write_in(dir, "contact-sheet.png", |tmp| {
         sheet
             .save_with_format(tmp, image::ImageFormat::Png)
             .map_err(|e| Error::file(&png, e))

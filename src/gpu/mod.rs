@@ -5,7 +5,8 @@
 pub mod probe;
 
 /// Where a stage runs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum Backend {
     /// The GPU if there is one, else the CPU twin.
     Auto,

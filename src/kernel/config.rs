@@ -83,7 +83,87 @@ impl PriorConfig {
         if c.terms.is_empty() {
             return Err(Error::config("the prior has no [[term]]"));
         }
+        c.check_ranges()?;
         Ok(c)
+    }
+
+    /// Every number within what a face in millimetres can use: a σ of 1e-300 mm or a mirror plane
+    /// 1e9 mm away is a typo, refused here (naming the field) rather than turning into NaN later.
+    fn check_ranges(&self) -> Result<()> {
+        let within = |what: String, v: f64, lo: f64, hi: f64| {
+            // 1e-300 as itself, not as 300 digits.
+            let num = |x: f64| {
+                if x == 0.0 || (1e-3..1e7).contains(&x.abs()) {
+                    format!("{x}")
+                } else {
+                    format!("{x:e}")
+                }
+            };
+            if v.is_finite() && v >= lo && v <= hi {
+                Ok(())
+            } else {
+                Err(Error::config(format!(
+                    "{what} must lie in [{}, {}], got {}",
+                    num(lo),
+                    num(hi),
+                    num(v)
+                )))
+            }
+        };
+        for (i, t) in self.terms.iter().enumerate() {
+            match *t {
+                Term::Gaussian { sigma, scale, .. } => {
+                    within(
+                        format!("term {} (gaussian): sigma (mm)", i + 1),
+                        sigma,
+                        1e-3,
+                        1e6,
+                    )?;
+                    within(
+                        format!("term {} (gaussian): scale", i + 1),
+                        scale,
+                        1e-9,
+                        1e6,
+                    )?;
+                }
+                Term::Bspline { level, scale, .. } => {
+                    if !(-20..=20).contains(&level) {
+                        return Err(Error::config(format!(
+                            "term {} (b-spline): level must lie in [-20, 20] (knot spacing 2^-level mm), got {level}",
+                            i + 1
+                        )));
+                    }
+                    within(
+                        format!("term {} (b-spline level {level}): scale", i + 1),
+                        scale,
+                        1e-9,
+                        1e6,
+                    )?;
+                }
+            }
+        }
+        for r in &self.regions {
+            within(
+                format!("region '{}': radius (mm)", r.name),
+                r.radius,
+                0.0,
+                1e4,
+            )?;
+        }
+        within("region_falloff (mm)".into(), self.region_falloff, 1e-3, 1e4)?;
+        if let Some(s) = &self.symmetry {
+            within("symmetry weight".into(), s.weight, 0.0, 1.0)?;
+            for v in s.normal {
+                within("symmetry normal".into(), v, -1e6, 1e6)?;
+            }
+            // A zero normal is `kernel`'s "no direction"; a vanishing one scales the offset away.
+            let len = s.normal.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if len > 0.0 {
+                within("symmetry normal's length".into(), len, 1e-6, 1e6)?;
+            }
+            within("symmetry offset (mm)".into(), s.offset, -1e4, 1e4)?;
+        }
+        Ok(())
     }
 
     /// Whether building the kernel needs reference landmarks.

@@ -44,6 +44,12 @@ pub fn relabel(lms: Vec<Landmark>, spec: &str) -> Result<Vec<Landmark>> {
             ids.len()
         )));
     }
+    let mut seen = std::collections::HashSet::new();
+    if let Some(twice) = ids.iter().find(|id| !seen.insert(id.as_str())) {
+        return Err(Error::msg(format!(
+            "--ids names '{twice}' more than once; each landmark needs its own id"
+        )));
+    }
     Ok(lms
         .into_iter()
         .zip(ids)

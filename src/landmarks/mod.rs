@@ -221,6 +221,47 @@ pub fn check_on_mesh(
     }
 }
 
+/// Fails, naming the file, when the landmarks cannot fix an alignment to a face: all at one
+/// point or all on a line (a similarity would scale the face to nothing, or spin it freely).
+pub fn check_spread(path_for_errors: &Path, lms: &[Landmark]) -> Result<()> {
+    let points: Vec<[f64; 3]> = lms.iter().map(|l| l.point).collect();
+    match crate::similarity::degenerate(&points) {
+        None => Ok(()),
+        Some(why) => Err(Error::file(
+            path_for_errors,
+            format!(
+                "its {} landmarks {why} (degenerate landmarks): an alignment needs at least \
+                 three landmarks not on a line",
+                lms.len()
+            ),
+        )),
+    }
+}
+
+/// [`check_spread`], and fails when the landmarks lie in one plane: 2-D landmarks with z = 0,
+/// say, where a face's 3-D landmarks are needed (its nose stands out of the eyes' plane).
+pub fn check_3d(path_for_errors: &Path, lms: &[Landmark]) -> Result<()> {
+    check_spread(path_for_errors, lms)?;
+    let points: Vec<[f64; 3]> = lms.iter().map(|l| l.point).collect();
+    let s = crate::similarity::spread(&points);
+    if lms.len() >= 4 && s[2] < 1e-3 * s[0] {
+        let flat_z = lms.iter().all(|l| l.point[2] == 0.0);
+        return Err(Error::file(
+            path_for_errors,
+            format!(
+                "its {} landmarks all lie in one plane{}: 3-D landmarks of a face are needed",
+                lms.len(),
+                if flat_z {
+                    " (every z is 0: 2-D landmarks?)"
+                } else {
+                    ""
+                }
+            ),
+        ));
+    }
+    Ok(())
+}
+
 pub fn find<'a>(lms: &'a [Landmark], id: &str) -> Option<&'a Landmark> {
     lms.iter().find(|l| l.id == id)
 }

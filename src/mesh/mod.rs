@@ -51,6 +51,11 @@ fn format_of(path: &Path) -> Result<Format> {
     }
 }
 
+/// The largest coordinate a mesh may hold, read or written (10 km in mm; the menpo3d template's
+/// units of ~1e5 per face pass): farther is a broken file, which f32 buffers and squared
+/// distances would turn into inf later, blaming another file.
+pub const MAX_COORDINATE: f64 = 1e7;
+
 impl TriangleMesh {
     pub fn new(positions: Vec<[f64; 3]>, triangles: Vec<[u32; 3]>) -> Result<Self> {
         let mesh = TriangleMesh {
@@ -86,11 +91,12 @@ impl TriangleMesh {
         if bytes.is_empty() {
             return Err(Error::file(path, "empty file"));
         }
-        match format {
+        let mesh = match format {
             Format::Obj => obj::parse(&bytes),
             Format::Ply => ply::parse(&bytes),
         }
-        .map_err(|e| Error::file(path, one_line(&e)))
+        .map_err(|e| Error::file(path, one_line(&e)))?;
+        Ok(mesh)
     }
 
     /// Writes by extension: `.ply` as binary little endian (doubles, so it reads back exactly),
@@ -116,9 +122,9 @@ impl TriangleMesh {
         std::fs::write(path, bytes).map_err(|e| Error::file(path, e))
     }
 
-    /// Checks what every reader guarantees: finite coordinates, indices in range, one colour per
-    /// vertex with channels in [0,1], no triangle with a repeated vertex or exactly zero area.
-    /// Near-degenerate triangles pass: real scans have them.
+    /// Checks what every reader guarantees: finite coordinates within [`MAX_COORDINATE`], indices
+    /// in range, one colour per vertex with channels in [0,1], no triangle with a repeated vertex
+    /// or exactly zero area. Near-degenerate triangles pass: real scans have them.
     pub fn validate(&self) -> std::result::Result<(), String> {
         self.validate_structure()?;
         match (0..self.triangles.len()).find_map(|t| self.degenerate(t).map(|why| (t, why))) {
@@ -139,6 +145,12 @@ impl TriangleMesh {
         for (i, p) in self.positions.iter().enumerate() {
             if !p.iter().all(|c| c.is_finite()) {
                 return Err(format!("vertex {i} has a non-finite coordinate {p:?}"));
+            }
+            if p.iter().any(|c| c.abs() > MAX_COORDINATE) {
+                return Err(format!(
+                    "vertex {i} lies at {p:?}, more than {MAX_COORDINATE:e} from the origin in a \
+                     coordinate: no face is that large in any unit"
+                ));
             }
         }
         for (t, tri) in self.triangles.iter().enumerate() {

@@ -43,16 +43,16 @@ pub struct Options {
     #[arg(long, value_enum, default_value = "procrustes")]
     pub align: Alignment,
     /// Shape components to keep (0: all, n − 1).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = crate::flags::count(0, 100_000))]
     pub rank: usize,
     /// Keep the fewest shape components capturing this fraction of the variance.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = crate::flags::positive(1.0), allow_negative_numbers = true)]
     pub variance: f64,
     /// Expression components to keep (0: all).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = crate::flags::count(0, 100_000))]
     pub expression_rank: usize,
-    /// A fixed noise variance (mm²) instead of probabilistic PCA's estimate.
-    #[arg(long)]
+    /// A fixed noise variance (mm², 0–10000) instead of probabilistic PCA's estimate.
+    #[arg(long, value_parser = crate::flags::float(0.0, 1e4), allow_negative_numbers = true)]
     pub noise_variance: Option<f64>,
     /// The colour part. scans: the colours of the neutral faces' scans (each registration's
     /// report.json names its scan; per-vertex colours or an OBJ texture via its .mtl's map_Kd),
@@ -62,7 +62,7 @@ pub struct Options {
     pub color: ColorPart,
     /// How far from a registered vertex, along its normal either way, the scan's surface may be
     /// for the vertex to take its colour (mm); farther, the vertex is missing in that scan.
-    #[arg(long, default_value_t = color::scans::DEFAULT_DISTANCE)]
+    #[arg(long, default_value_t = color::scans::DEFAULT_DISTANCE, value_parser = crate::flags::positive(1000.0), allow_negative_numbers = true)]
     pub color_distance: f64,
 }
 
@@ -76,6 +76,19 @@ pub enum ColorPart {
 }
 
 impl Options {
+    /// Refuses an output that is, contains or lies inside one of these inputs (`build-model
+    /// -o R/f00/registered.ply` would replace a registration).
+    pub fn check_output(&self, flag: &str, output: &Path) -> Result<()> {
+        let mut inputs = vec![("--registrations", self.registrations.as_path())];
+        inputs.extend(self.reference.as_deref().map(|p| ("--reference", p)));
+        inputs.extend(
+            self.reference_landmarks
+                .as_deref()
+                .map(|p| ("--reference-landmarks", p)),
+        );
+        crate::output::guard::apart(&[(flag, output)], &inputs)
+    }
+
     pub fn new(registrations: PathBuf) -> Self {
         Options {
             registrations,

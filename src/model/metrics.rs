@@ -25,13 +25,13 @@ use std::path::Path;
 #[group(id = "metrics")]
 pub struct Options {
     /// Curves up to this many components (capped at n − 2, what leave-one-out models have).
-    #[arg(long, default_value_t = 50)]
+    #[arg(long, default_value_t = 50, value_parser = crate::flags::count(1, 1000))]
     pub max_components: usize,
-    /// Random samples per point of the specificity curve.
-    #[arg(long, default_value_t = 100)]
+    /// Random samples per point of the specificity curve (1–100000).
+    #[arg(long, default_value_t = 100, value_parser = crate::flags::count(1, 100_000))]
     pub samples: usize,
     /// Vertices the distances are measured on (a fixed random subset; 0: all).
-    #[arg(long, default_value_t = 5000)]
+    #[arg(long, default_value_t = 5000, value_parser = crate::flags::zero_or(10, 100_000_000))]
     pub max_vertices: usize,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -310,7 +310,10 @@ impl Curves {
 
     /// `dir/metrics.csv`, `metrics.json` and `metrics.png`.
     pub fn write(&self, dir: &Path) -> Result<()> {
-        std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, e))?;
+        crate::output::claim_folder(dir, "model-metrics")?;
+        for f in ["metrics.csv", "metrics.png", "metrics.json"] {
+            crate::output::not_a_link(&dir.join(f))?;
+        }
         self.write_csv(&dir.join("metrics.csv"))?;
         self.write_png(&dir.join("metrics.png"))?;
         let json = serde_json::to_string_pretty(self).map_err(|e| Error::msg(e.to_string()))?;

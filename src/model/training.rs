@@ -31,6 +31,10 @@ pub fn discover(dir: &Path) -> Result<(Vec<Registration>, Vec<String>)> {
             continue;
         }
         let name = e.file_name().to_string_lossy().to_string();
+        // A killed run's `.NAME.partial-PID` is no registration.
+        if name.starts_with('.') {
+            continue;
+        }
         let report = sub.join("report.json");
         let ok = match std::fs::read_to_string(&report) {
             Err(_) => true,

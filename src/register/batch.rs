@@ -2,8 +2,10 @@
 //! with per-target failure isolation, atomic outputs, resume and sharding.
 //!
 //! Each target's outputs go to `OUT/<name>/` (registered mesh, per-vertex distances, coefficients,
-//! report, picture), written in `OUT/.<name>.partial/` and renamed into place, so a folder that
-//! exists is complete and a killed run leaves nothing half-written under a real name.
+//! report, picture), a result folder of [`crate::output::result`]: written under a temporary name
+//! and renamed into place with a marker of its recipe, so a folder that exists is complete, a
+//! killed run leaves nothing half-written under a real name, and `--resume` keeps only results of
+//! the same prior, target files and options.
 
 use super::lines::{self, Lines};
 use super::{register_with_progress, Input, Options};
@@ -11,7 +13,8 @@ use crate::error::{Error, Result};
 use crate::gp::file::read_gp;
 use crate::landmarks;
 use crate::mesh::TriangleMesh;
-use crate::output::write_atomic;
+use crate::output::result::{self, Recipe};
+use crate::output::{guard, name};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -63,6 +66,13 @@ pub fn discover(targets: &Path) -> Result<Vec<TargetFiles>> {
             });
         }
     } else {
+        if has_mesh_ext(targets) {
+            return Err(Error::file(
+                targets,
+                "is a mesh, not a folder or manifest of targets: give its folder, or a manifest \
+                 (lines of mesh[,landmarks[,lines]]) that lists it",
+            ));
+        }
         let text = std::fs::read_to_string(targets).map_err(|e| Error::file(targets, e))?;
         // A spreadsheet's byte-order mark is not part of the first path.
         let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
@@ -77,6 +87,17 @@ pub fn discover(targets: &Path) -> Result<Vec<TargetFiles>> {
             let mesh = base.join(f[0]);
             if std::mem::replace(&mut first, false) && is_header(&f, &mesh) {
                 continue;
+            }
+            if !has_mesh_ext(&mesh) || f.len() > 3 {
+                let shown: String = line.chars().take(60).collect();
+                return Err(Error::file(
+                    targets,
+                    format!(
+                        "line {} is not a manifest line (mesh.ply or mesh.obj, then optional \
+                         landmarks and lines files, comma-separated): '{shown}'",
+                        i + 1
+                    ),
+                ));
             }
             let name = mesh
                 .file_stem()
@@ -105,13 +126,16 @@ pub fn discover(targets: &Path) -> Result<Vec<TargetFiles>> {
     Ok(out)
 }
 
+/// Whether `p` ends in a mesh extension (.ply, .obj, any case).
+fn has_mesh_ext(p: &Path) -> bool {
+    p.extension()
+        .is_some_and(|e| MESH_EXT.contains(&e.to_string_lossy().to_lowercase().as_str()))
+}
+
 /// Whether the first line of a manifest is a header such as `mesh,landmarks`: its first field
 /// names no existing file and has no mesh extension.
 fn is_header(fields: &[&str], mesh: &Path) -> bool {
-    let mesh_ext = mesh
-        .extension()
-        .is_some_and(|e| MESH_EXT.contains(&e.to_string_lossy().to_lowercase().as_str()));
-    !mesh.exists() && !mesh_ext && !fields[0].contains(['/', '\\'])
+    !mesh.exists() && !has_mesh_ext(mesh) && !fields[0].contains(['/', '\\'])
 }
 
 /// `i/n` → (i, n).
@@ -142,6 +166,9 @@ fn absolute(p: &Path) -> String {
 #[derive(Serialize)]
 struct TargetReport<'a> {
     name: &'a str,
+    /// The target's stem where it was no plain folder name (`..`), mapped to `name`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    renamed_from: Option<String>,
     status: &'a str,
     error: Option<String>,
     /// The target as given (relative to the folder `register` ran in) and as an absolute path,
@@ -152,7 +179,7 @@ struct TargetReport<'a> {
 }
 
 /// A batch of registrations (also the options of `facemorph register`).
-#[derive(Clone, Debug, clap::Args)]
+#[derive(Clone, Debug, clap::Args, Serialize)]
 pub struct Batch {
     /// The prior (or any low-rank model) to fit, statismo .h5.
     #[arg(long)]
@@ -168,24 +195,25 @@ pub struct Batch {
     pub targets: PathBuf,
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Skip targets whose results already exist (after a killed or partial run).
+    /// Keep results that are complete and were made from the same files and settings (after a
+    /// killed or partial run); the rest are registered again, saying why.
     #[arg(long)]
     pub resume: bool,
     /// Process only targets i, i+n, i+2n, … (e.g. a SLURM array's task id / count).
     #[arg(long, value_parser = parse_shard)]
     pub shard: Option<(usize, usize)>,
-    /// At most this many model points in the data term (a fixed random subset).
-    #[arg(long, default_value_t = 20000, value_parser = at_least_one, allow_negative_numbers = true)]
+    /// At most this many model points in the data term (a fixed random subset; at least 100).
+    #[arg(long, default_value_t = 20000, value_parser = at_least(100), allow_negative_numbers = true)]
     pub max_points: usize,
-    /// L-BFGS iterations per level of the schedule.
-    #[arg(long, default_value_t = 20, allow_negative_numbers = true)]
+    /// L-BFGS iterations per level of the schedule (1–10000).
+    #[arg(long, default_value_t = 20, value_parser = crate::flags::count(1, 10_000), allow_negative_numbers = true)]
     pub iterations: usize,
     /// Drop model points whose closest target point is on a hole or border of the target, or
     /// within this distance (mm) of a hole (the paper's 8 mm; at the outer rim only points on it
     /// are dropped). 0 keeps the band around holes too: better dense correspondence on the
     /// known-truth benchmark (0.49 against 0.51 mm), worse landmarks on the ICT faces, whose eye
     /// openings are holes (Table I 1.33 against 1.26 mm).
-    #[arg(long, default_value_t = 8.0, value_parser = non_negative, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 8.0, value_parser = crate::flags::float(0.0, 1000.0), allow_negative_numbers = true)]
     pub hole_distance: f64,
     /// Skip the comparison pictures.
     #[arg(long)]
@@ -210,6 +238,30 @@ pub struct Batch {
 }
 
 impl Batch {
+    /// What shapes every result of this batch: the prior and reference files by contents, and
+    /// every option except those that pick targets and outputs.
+    pub fn recipe(&self) -> Result<Recipe> {
+        let mut r = Recipe::new("registration");
+        r.file("--prior", &self.prior)?;
+        r.file("--reference-landmarks", &self.reference_landmarks)?;
+        if let Some(l) = &self.reference_lines {
+            r.file("--reference-lines", l)?;
+        }
+        r.options(
+            self,
+            &[
+                "prior",
+                "reference_landmarks",
+                "reference_lines",
+                "targets",
+                "output",
+                "resume",
+                "shard",
+            ],
+        );
+        Ok(r)
+    }
+
     /// Algorithm 1's options with this batch's overrides.
     pub fn options(&self) -> Options {
         let base = if self.gauss_newton {
@@ -231,19 +283,12 @@ impl Batch {
     }
 }
 
-/// A finite distance ≥ 0 (NaN or a negative distance would silently change what is rejected).
-fn non_negative(s: &str) -> std::result::Result<f64, String> {
-    match s.parse::<f64>() {
-        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
-        _ => Err(format!("'{s}' is not a finite distance >= 0 (mm)")),
-    }
-}
-
-/// A count ≥ 1 (zero model points would reject every point and blame the landmarks).
-fn at_least_one(s: &str) -> std::result::Result<usize, String> {
-    match s.parse::<usize>() {
-        Ok(v) if v >= 1 => Ok(v),
-        Ok(_) => Err("must be ≥ 1".into()),
+/// A count ≥ `min` (zero model points would reject every point and blame the landmarks; a
+/// handful cannot pin a face).
+fn at_least(min: usize) -> impl crate::flags::Parser<usize> {
+    move |s: &str| match s.trim().parse::<usize>() {
+        Ok(v) if v >= min => Ok(v),
+        Ok(_) => Err(format!("must be ≥ {min}")),
         Err(e) => Err(e.to_string()),
     }
 }
@@ -277,15 +322,7 @@ pub struct Quiet;
 impl Progress for Quiet {}
 
 pub fn run(a: &Batch, progress: &dyn Progress) -> Result<Vec<Row>> {
-    let (gp, _) = read_gp(&a.prior)?;
-    let ref_lms = landmarks::read_3d(&a.reference_landmarks)?;
-    landmarks::check_on_mesh(&a.reference_landmarks, &ref_lms, &gp.reference, 5.0)?;
-    let ref_lines = match &a.reference_lines {
-        Some(p) => Some(lines::snap_to_vertices(&lines::read(p)?, &gp.reference)),
-        None => None,
-    };
     let mut targets = discover(&a.targets)?;
-    let options = a.options();
     if let Some((i, n)) = a.shard {
         targets = targets
             .into_iter()
@@ -294,13 +331,37 @@ pub fn run(a: &Batch, progress: &dyn Progress) -> Result<Vec<Row>> {
             .map(|(_, t)| t)
             .collect();
     }
+    let renamed = result_names(&mut targets)?;
+    check_outputs(a, &targets)?;
+    let (gp, _) = read_gp(&a.prior)?;
+    let ref_lms = landmarks::read_3d(&a.reference_landmarks)?;
+    landmarks::check_on_mesh(&a.reference_landmarks, &ref_lms, &gp.reference, 5.0)?;
+    landmarks::check_spread(&a.reference_landmarks, &ref_lms)?;
+    let ref_lines = match &a.reference_lines {
+        Some(p) => Some(lines::snap_to_vertices(&lines::read(p)?, &gp.reference)),
+        None => None,
+    };
+    let options = a.options();
+    let recipe = a.recipe()?;
     std::fs::create_dir_all(&a.output).map_err(|e| Error::file(&a.output, e))?;
+    result::remove_stale_partials(&a.output, None);
     progress.start(targets.len());
+    for (t, from) in &renamed {
+        progress.warn(
+            &t.name,
+            &format!(
+                "{}: its stem '{from}' is not a plain folder name; its result goes to {}",
+                t.mesh.display(),
+                a.output.join(&t.name).display()
+            ),
+        );
+    }
     let mut rows = Vec::new();
     for t in &targets {
         let dir = a.output.join(&t.name);
+        let recipe = target_recipe(&recipe, t)?;
         if a.resume && dir.exists() {
-            match kept(&t.name, &dir, &gp) {
+            match result::check_current(&dir, &recipe).and_then(|()| kept(&t.name, &dir, &gp)) {
                 Ok(row) => {
                     rows.push(row);
                     progress.finished_one();
@@ -314,25 +375,34 @@ pub fn run(a: &Batch, progress: &dyn Progress) -> Result<Vec<Row>> {
         }
         progress.target(&t.name);
         let start = Instant::now();
-        let row = match register_one(
-            &gp,
-            &ref_lms,
-            ref_lines.as_ref(),
-            t,
-            &options,
-            !a.no_pictures,
-            progress,
-        ) {
+        // A folder that is not facemorph's is never replaced: fail this target before the work.
+        let done = result::check_replaceable(&dir).and_then(|()| {
+            register_one(
+                &gp,
+                &ref_lms,
+                ref_lines.as_ref(),
+                t,
+                &options,
+                !a.no_pictures,
+                progress,
+            )
+        });
+        let renamed_from = renamed
+            .iter()
+            .find(|(r, _)| r.name == t.name)
+            .map(|(_, from)| from.clone());
+        let row = match done {
             Ok((files, report)) => {
                 let r = TargetReport {
                     name: &t.name,
+                    renamed_from,
                     status: "ok",
                     error: None,
                     mesh: t.mesh.display().to_string(),
                     mesh_absolute: absolute(&t.mesh),
                     registration: Some(&report),
                 };
-                publish(&a.output, &t.name, files, &r)?;
+                publish(&dir, &recipe, files, &r)?;
                 Row {
                     name: t.name.clone(),
                     ok: true,
@@ -346,13 +416,17 @@ pub fn run(a: &Batch, progress: &dyn Progress) -> Result<Vec<Row>> {
                 progress.failed(&t.name, &e);
                 let r = TargetReport {
                     name: &t.name,
+                    renamed_from,
                     status: "failed",
                     error: Some(e.to_string()),
                     mesh: t.mesh.display().to_string(),
                     mesh_absolute: absolute(&t.mesh),
                     registration: None,
                 };
-                publish(&a.output, &t.name, Vec::new(), &r)?;
+                // Where the folder is someone else's, the failure is only reported.
+                if result::check_replaceable(&dir).is_ok() {
+                    publish(&dir, &recipe, Vec::new(), &r)?;
+                }
                 Row {
                     name: t.name.clone(),
                     ok: false,
@@ -368,6 +442,60 @@ pub fn run(a: &Batch, progress: &dyn Progress) -> Result<Vec<Row>> {
     }
     progress.finish();
     Ok(rows)
+}
+
+/// Maps target names that are not plain folder names (`..` from `...obj`) to safe ones and
+/// refuses two targets with one result folder; returns the renamed targets with their old names.
+fn result_names(targets: &mut [TargetFiles]) -> Result<Vec<(TargetFiles, String)>> {
+    let mut renamed = Vec::new();
+    for t in targets.iter_mut() {
+        let (name, mapped) = name::result_name(std::ffi::OsStr::new(&t.name));
+        if mapped {
+            let from = std::mem::replace(&mut t.name, name);
+            renamed.push((t.clone(), from));
+        }
+    }
+    name::check_unique(targets.iter().map(|t| (t.name.as_str(), t.mesh.as_path())))?;
+    Ok(renamed)
+}
+
+/// Refuses, before any work, an output folder that is a file, or that is, contains or lies
+/// inside an input.
+fn check_outputs(a: &Batch, targets: &[TargetFiles]) -> Result<()> {
+    if a.output.exists() && !a.output.is_dir() {
+        return Err(Error::file(
+            &a.output,
+            "exists and is a file, not a folder: the output of register is a folder",
+        ));
+    }
+    let mut inputs: Vec<(&str, &Path)> = vec![
+        ("--prior", &a.prior),
+        ("--reference-landmarks", &a.reference_landmarks),
+        ("--targets", &a.targets),
+    ];
+    if let Some(l) = &a.reference_lines {
+        inputs.push(("--reference-lines", l));
+    }
+    for t in targets {
+        inputs.push(("a target", &t.mesh));
+        for p in t.landmarks.iter().chain(&t.lines) {
+            inputs.push(("a target's landmarks", p));
+        }
+    }
+    guard::apart(&[("-o", &a.output)], &inputs)
+}
+
+/// The batch's recipe with one target's files.
+fn target_recipe(batch: &Recipe, t: &TargetFiles) -> Result<Recipe> {
+    let mut r = batch.clone();
+    r.file("target mesh", &t.mesh)?;
+    if let Some(l) = &t.landmarks {
+        r.file("target landmarks", l)?;
+    }
+    if let Some(l) = &t.lines {
+        r.file("target lines", l)?;
+    }
+    Ok(r)
 }
 
 /// The row of a target's kept result (`--resume`), after checking it: a report that parses, and
@@ -455,6 +583,9 @@ fn register_one(
         .as_ref()
         .ok_or_else(|| Error::file(&t.mesh, "no landmark file of the same name"))?;
     let lms = landmarks::read_3d(lp)?;
+    if opts.align != super::Align::None {
+        landmarks::check_spread(lp, &lms)?;
+    }
     if let Err(why) = landmarks::size::check_face_size(Some(&mesh), Some(&lms)) {
         progress.warn(&t.name, &format!("{}: {why}", t.mesh.display()));
     }
@@ -490,23 +621,18 @@ fn register_one(
     Ok((files, r.report))
 }
 
-/// Write a target's files into a hidden folder, then rename it to `OUT/<name>`.
-fn publish(out: &Path, name: &str, files: Files, report: &TargetReport) -> Result<()> {
-    let partial = out.join(format!(".{name}.partial"));
-    let done = out.join(name);
-    let _ = std::fs::remove_dir_all(&partial);
-    std::fs::create_dir_all(&partial).map_err(|e| Error::file(&partial, e))?;
-    for (f, bytes) in files {
-        let p = partial.join(&f);
-        std::fs::write(&p, bytes).map_err(|e| Error::file(&p, e))?;
-    }
-    let rp = partial.join("report.json");
+/// Writes a target's result folder (its files, then `report.json`) through [`result::publish`].
+fn publish(dir: &Path, recipe: &Recipe, files: Files, report: &TargetReport) -> Result<()> {
     let text = serde_json::to_string_pretty(report).map_err(|e| Error::msg(e.to_string()))?;
-    write_atomic(&rp, |tmp| {
-        std::fs::write(tmp, &text).map_err(|e| Error::file(tmp, e))
-    })?;
-    if done.exists() {
-        std::fs::remove_dir_all(&done).map_err(|e| Error::file(&done, e))?;
-    }
-    std::fs::rename(&partial, &done).map_err(|e| Error::file(&done, e))
+    result::publish(dir, recipe, |tmp| {
+        for (f, bytes) in files
+            .iter()
+            .map(|(f, b)| (f.as_str(), b.as_slice()))
+            .chain([("report.json", text.as_bytes())])
+        {
+            let p = tmp.join(f);
+            std::fs::write(&p, bytes).map_err(|e| Error::file(&p, e))?;
+        }
+        Ok(())
+    })
 }

@@ -140,7 +140,7 @@ pub fn expression_fields(rig: &Rig, out: &Path) -> Result<Fields> {
     )
     .map_err(|e| e.in_file(&rig.neutral))?;
     let target = SurfaceIndex::new(&neutral)?;
-    std::fs::create_dir_all(out).map_err(|e| Error::file(out, e))?;
+    crate::output::claim_folder(out, "expression-fields")?;
     let neutral_name = rig.neutral.file_name();
     let mut entries: Vec<PathBuf> = std::fs::read_dir(&rig.expressions)
         .map_err(|e| Error::file(&rig.expressions, e))?
@@ -179,6 +179,7 @@ pub fn expression_fields(rig: &Rig, out: &Path) -> Result<Fields> {
             .map(|s| s.to_string_lossy().to_string())
             .unwrap_or_default();
         let dest = out.join(format!("{stem}.ply"));
+        crate::output::not_a_link(&dest)?;
         write_atomic(&dest, |t| shape.write(t))?;
         written.push(dest);
     }

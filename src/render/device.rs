@@ -322,10 +322,43 @@ impl Part {
     }
 }
 
+/// Refuses, before any buffer exists, an image or mesh whose per-pixel or per-vertex buffers
+/// (16 bytes each) would exceed the device's storage binding limit: wgpu would panic in validation.
+fn check_limits(ctx: &Context, morphable: &Morphable, target: &Target) -> Result<()> {
+    let max = ctx.max_binding();
+    let mib = |b: u64| b as f64 / (1024.0 * 1024.0);
+    let pixel_bytes = 16 * target.pixels() as u64;
+    if pixel_bytes > max {
+        let side = ((max / 16) as f64).sqrt().floor();
+        return Err(Error::usage(format!(
+            "--size {}: the {} × {} fitting image needs {:.0} MiB per buffer on the GPU, over the \
+             device's storage binding limit of {:.0} MiB (the largest --size here is {side}; or \
+             use --backend cpu)",
+            target.width,
+            target.width,
+            target.height,
+            mib(pixel_bytes),
+            mib(max)
+        )));
+    }
+    let vertex_bytes = 16 * morphable.vertex_count() as u64;
+    if vertex_bytes > max {
+        return Err(Error::usage(format!(
+            "--fitting-vertices: {} rendered vertices need {:.0} MiB per buffer on the GPU, over \
+             the device's storage binding limit of {:.0} MiB",
+            morphable.vertex_count(),
+            mib(vertex_bytes),
+            mib(max)
+        )));
+    }
+    Ok(())
+}
+
 impl GpuRenderer {
     /// On the process's GPU; an error if there is none.
     pub fn new(morphable: Arc<Morphable>, target: Arc<Target>, pixel: PixelModel) -> Result<Self> {
         let ctx = gpu::required()?;
+        check_limits(ctx, &morphable, &target)?;
         use Binding::{Read as R, ReadWrite as W, Uniform as U};
         let pipelines = [
             ctx.pipeline(&source(INSTANCE), &[U, R, R, R, W])?,
