@@ -8,44 +8,12 @@
 
 mod common;
 
+use common::cli::{config, facemorph, put, run, s, state, text};
+
 use facemorph::landmarks::{self, Landmark};
 use facemorph::mesh::TriangleMesh;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
-
-/// The binary, on the CPU twins unless a case is about the GPU.
-fn facemorph() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_facemorph"));
-    c.env("FACEMORPH_BACKEND", "cpu");
-    c
-}
-
-fn run(args: &[&str]) -> Output {
-    facemorph().args(args).output().expect("run facemorph")
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).to_string()
-}
-
-/// What is at `p`, to compare before and after a failed run.
-fn state(p: &Path) -> String {
-    use std::os::unix::fs::FileTypeExt;
-    match std::fs::symlink_metadata(p) {
-        Err(_) => "absent".into(),
-        Ok(m) if m.file_type().is_fifo() => "fifo".into(),
-        Ok(m) if m.file_type().is_char_device() => "char device".into(),
-        Ok(m) if m.is_dir() => {
-            let mut names: Vec<String> = std::fs::read_dir(p)
-                .unwrap()
-                .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
-                .collect();
-            names.sort();
-            format!("folder {names:?}")
-        }
-        Ok(_) => format!("file {:?}", std::fs::read(p).unwrap()),
-    }
-}
 
 /// Runs a case that must be refused; checks the four promises and returns the error line.
 #[track_caller]
@@ -91,14 +59,6 @@ fn refused_with(cmd: &mut Command, args: &[&str], needles: &[&str], outputs: &[&
         assert_eq!(&state(p), b, "{args:?} changed {}", p.display());
     }
     line.to_string()
-}
-
-fn s(p: &Path) -> String {
-    p.display().to_string()
-}
-
-fn config(name: &str) -> String {
-    format!("{}/assets/{name}", env!("CARGO_MANIFEST_DIR"))
 }
 
 fn mkfifo(p: &Path) {
@@ -205,13 +165,6 @@ impl Fixture {
         args.extend(extra.iter().map(|s| s.to_string()));
         facemorph().args(&args).output().unwrap()
     }
-}
-
-/// Writes `name` under `d` and returns its path.
-fn put(d: &Path, name: &str, bytes: impl AsRef<[u8]>) -> PathBuf {
-    let p = d.join(name);
-    std::fs::write(&p, bytes).unwrap();
-    p
 }
 
 /// The bad meshes of the corpus, with a word their error must contain.

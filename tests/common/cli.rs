@@ -35,8 +35,11 @@ pub fn put(d: &Path, name: &str, bytes: impl AsRef<[u8]>) -> PathBuf {
 
 /// What is at `p`, to compare before and after a refused run.
 pub fn state(p: &Path) -> String {
+    use std::os::unix::fs::FileTypeExt;
     match std::fs::symlink_metadata(p) {
         Err(_) => "absent".into(),
+        Ok(m) if m.file_type().is_fifo() => "fifo".into(),
+        Ok(m) if m.file_type().is_char_device() => "char device".into(),
         Ok(m) if m.is_dir() => {
             let mut names: Vec<String> = std::fs::read_dir(p)
                 .unwrap()
