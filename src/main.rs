@@ -30,7 +30,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     Prior(cli::prior::Args),
-    ExpressionFields(cli::expressions::Args),
+    ExpressionFields(facemorph::register::expressions::Files),
     Sample(cli::sample::Args),
     Posterior(cli::posterior::Args),
     Register(cli::register::Args),

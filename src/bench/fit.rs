@@ -318,6 +318,7 @@ pub fn report(
     settings: &crate::fit::settings::Settings,
     out: &mut dyn FnMut(String),
 ) -> Result<()> {
+    settings.check()?;
     let (o, seed) = (&settings.options(None), settings.seed);
     let m = crate::fit::batch::load_model(model_path, settings.fitting_vertices)?;
     let bg = crate::fit::batch::read_photo(background_path)?;

@@ -103,10 +103,7 @@ pub fn run(a: Args) -> Result<()> {
             background,
             faces,
             settings,
-        } => {
-            settings.check()?;
-            bench::fit::report(&model, &background, faces, &settings, &mut print)
-        }
+        } => bench::fit::report(&model, &background, faces, &settings, &mut print),
         Args::IctModel {
             facekit,
             face_vertices,

@@ -89,7 +89,6 @@ impl Drop for Bar {
 }
 
 pub fn run(a: Args) -> Result<()> {
-    a.batch.settings.check()?;
     let n = batch::run(&a.batch, &Report)?;
     if n > 1 {
         println!(

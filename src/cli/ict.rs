@@ -23,8 +23,7 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Result<()> {
-    facemorph::output::guard::apart(&[("-o", &a.output)], &[("--facekit", &a.facekit)])?;
-    facemorph::output::check_folder(&a.output)?;
+    facemorph::output::check_output_folder(&a.output, &[("--facekit", &a.facekit)])?;
     let t0 = Instant::now();
     let kit = ict::load(&a.facekit, a.face_vertices)?;
     println!(

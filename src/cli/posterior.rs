@@ -22,14 +22,6 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Result<()> {
-    facemorph::output::guard::apart(
-        &[("-o", &a.output)],
-        &[
-            ("MODEL", &a.model),
-            ("--landmarks", &a.landmarks),
-            ("--targets", &a.targets),
-        ],
-    )?;
     let o = condition_files(&a.model, &a.landmarks, &a.targets, a.noise, &a.output)?;
     for w in &o.warnings {
         eprintln!("warning: {w}");

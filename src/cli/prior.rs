@@ -18,13 +18,7 @@ pub struct Args {
 
 pub fn run(a: Args) -> Result<()> {
     let o = a.prior;
-    let mut inputs = vec![
-        ("--reference", o.reference.as_path()),
-        ("--config", &o.config),
-    ];
-    inputs.extend(o.landmarks.as_deref().map(|p| ("--landmarks", p)));
-    inputs.extend(o.expressions.as_deref().map(|p| ("--expressions", p)));
-    facemorph::output::guard::apart(&[("-o", &a.output)], &inputs)?;
+    o.check_output("-o", &a.output)?;
     let t = Instant::now();
     let bar = ProgressBar::new(o.rank as u64);
     bar.set_style(

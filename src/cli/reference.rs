@@ -20,15 +20,14 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Result<()> {
-    facemorph::output::guard::apart(
-        &[("-o", &a.output)],
+    facemorph::output::check_output_folder(
+        &a.output,
         &[
             ("--template", &a.template),
             ("--landmarks", &a.landmarks),
             ("--size-from", &a.size_from),
         ],
     )?;
-    facemorph::output::check_folder(&a.output)?;
     let p = prepare(&a.template, &a.landmarks, &a.size_from)?;
     let (mp, lp) = write(&p, &a.output)?;
     let (lo, hi) = p.mesh.bounding_box();

@@ -1,9 +1,7 @@
 //! `facemorph sample`: random faces from a model, as PLY meshes and a PNG contact sheet.
 
 use facemorph::error::Result;
-use facemorph::gp::file::read_gp;
-use facemorph::gp::sample::write_samples;
-use facemorph::model;
+use facemorph::model::sample::write_file_samples;
 use std::path::PathBuf;
 
 /// Draw random faces from a model: PLY meshes and a PNG contact sheet (mean first). A BFM-2017
@@ -25,15 +23,7 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Result<()> {
-    facemorph::output::guard::apart(&[("-o", &a.output)], &[("MODEL", &a.model)])?;
-    facemorph::output::check_folder(&a.output)?;
-    let png = if model::file::is_momo_file(&a.model)? {
-        let momo = model::file::read_momo(&a.model)?;
-        model::sample::write_samples(&momo, a.n, a.seed, &a.output, a.force)?
-    } else {
-        let (gp, _) = read_gp(&a.model)?;
-        write_samples(&gp, a.n, a.seed, &a.output, a.force)?
-    };
+    let png = write_file_samples(&a.model, a.n, a.seed, &a.output, a.force)?;
     println!(
         "sample: wrote {} meshes and {} (mean + samples, seed {})",
         a.n,

@@ -252,6 +252,7 @@ pub trait Progress {
 /// photos cannot be found or the model not read, naming how many photos failed, or a lone
 /// photo's own error.
 pub fn run(b: &Batch, progress: &dyn Progress) -> Result<usize> {
+    b.settings.check()?;
     let jobs = jobs(b)?;
     check_outputs(b, &jobs)?;
     let model = load_model(&b.model, b.settings.fitting_vertices)?;

@@ -414,6 +414,14 @@ pub fn condition_files(
     output: &std::path::Path,
 ) -> Result<FileOutcome> {
     use crate::landmarks::size::check_face_size;
+    crate::output::guard::apart(
+        &[("-o", output)],
+        &[
+            ("MODEL", model),
+            ("--landmarks", landmarks),
+            ("--targets", targets),
+        ],
+    )?;
     if !(noise.is_finite() && noise > 0.0) {
         crate::bail!("--noise must be a positive variance in mm², got {noise}");
     }

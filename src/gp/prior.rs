@@ -56,6 +56,19 @@ pub struct Options {
     pub expressions: Option<PathBuf>,
 }
 
+impl Options {
+    /// Refuses an output that is, contains or lies inside one of these inputs.
+    pub fn check_output(&self, flag: &str, output: &Path) -> Result<()> {
+        let mut inputs = vec![
+            ("--reference", self.reference.as_path()),
+            ("--config", &self.config),
+        ];
+        inputs.extend(self.landmarks.as_deref().map(|p| ("--landmarks", p)));
+        inputs.extend(self.expressions.as_deref().map(|p| ("--expressions", p)));
+        crate::output::guard::apart(&[(flag, output)], &inputs)
+    }
+}
+
 /// The built prior, what it captured, and the kernel's description for the model file.
 pub struct Built {
     pub gp: LowRankGp,

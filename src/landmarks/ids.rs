@@ -35,6 +35,19 @@ pub fn parse_ids(spec: &str, limit: usize) -> Result<Vec<String>> {
 
 /// The same points with the ids of `spec`, in file order; the spec must name exactly one id per
 /// landmark.
+/// `input`'s landmarks relabelled by `spec`, written to `output` (refused where it is the input);
+/// returns how many.
+pub fn relabel_file(
+    input: &std::path::Path,
+    spec: &str,
+    output: &std::path::Path,
+) -> Result<usize> {
+    crate::output::guard::apart(&[("OUTPUT", output)], &[("INPUT", input)])?;
+    let out = relabel(super::read(input)?, spec).map_err(|e| e.in_file(input))?;
+    crate::output::write_atomic(output, |t| super::write(t, &out))?;
+    Ok(out.len())
+}
+
 pub fn relabel(lms: Vec<Landmark>, spec: &str) -> Result<Vec<Landmark>> {
     let ids = parse_ids(spec, lms.len())?;
     if ids.len() != lms.len() {

@@ -8,6 +8,24 @@ use rand::Rng;
 use rand_distr::StandardNormal;
 use std::path::{Path, PathBuf};
 
+/// Samples of the model in the file `model` (a morphable model or a GP) into the output folder
+/// `dir` ([`crate::output::check_output_folder`]); returns the contact sheet's path.
+pub fn write_file_samples(
+    model: &Path,
+    n: usize,
+    seed: u64,
+    dir: &Path,
+    force: bool,
+) -> Result<PathBuf> {
+    crate::output::check_output_folder(dir, &[("MODEL", model)])?;
+    if super::file::is_momo_file(model)? {
+        write_samples(&super::file::read_momo(model)?, n, seed, dir, force)
+    } else {
+        let (gp, _) = crate::gp::file::read_gp(model)?;
+        crate::gp::sample::write_samples(&gp, n, seed, dir, force)
+    }
+}
+
 /// Writes `DIR/sample-NNN.ply` for `n` seeded draws (vertex colours where the model has a
 /// colour part) and `DIR/contact-sheet.png` with the mean face first; returns the sheet's path.
 /// Coefficients are drawn shape first, then expression, then colour, each α ~ N(0, I).

@@ -53,6 +53,13 @@ pub fn check_folder(dir: &Path) -> Result<bool> {
     ))
 }
 
+/// The output folder `output` of a command that fills it: apart from its inputs ([`guard::apart`])
+/// and new, empty or its own ([`check_folder`]); checked before any work.
+pub fn check_output_folder(output: &Path, inputs: &[(&str, &Path)]) -> Result<()> {
+    guard::apart(&[("-o", output)], inputs)?;
+    check_folder(output).map(|_| ())
+}
+
 /// Makes `dir` an output folder of `kind` ([`check_folder`], then created and marked).
 pub fn claim_folder(dir: &Path, kind: &str) -> Result<()> {
     if check_folder(dir)? {

@@ -7,8 +7,9 @@ use super::transfer::transfer;
 use super::{register, Input, Options, Report};
 use crate::closest_point::SurfaceIndex;
 use crate::error::{Error, Result};
+use crate::gp::file::read_gp;
 use crate::gp::LowRankGp;
-use crate::landmarks::{ids::parse_ids, Landmark};
+use crate::landmarks::{self, ids::parse_ids, Landmark};
 use crate::mesh::TriangleMesh;
 use crate::output::write_atomic;
 use std::path::{Path, PathBuf};
@@ -93,6 +94,69 @@ fn keep_mask(spec: &Option<String>, n: usize, path: &Path) -> Result<Vec<bool>> 
         keep[v] = true;
     }
     Ok(keep)
+}
+
+/// Expression shapes on the reference from a blendshape rig in another topology: register the
+/// reference to the rig's neutral and transfer each expression's displacement.
+#[derive(clap::Args)]
+pub struct Files {
+    #[arg(long)]
+    pub prior: PathBuf,
+    #[arg(long)]
+    pub reference_landmarks: PathBuf,
+    /// The rig's neutral mesh.
+    #[arg(long)]
+    pub neutral: PathBuf,
+    /// Landmarks on the neutral, matched to the reference's by id…
+    #[arg(long)]
+    pub landmarks: Option<PathBuf>,
+    /// …or the neutral's vertex indices of landmarks "0", "1", … (ranges allowed).
+    #[arg(long)]
+    pub landmark_vertices: Option<String>,
+    /// Folder of expression meshes in the neutral's topology.
+    #[arg(long)]
+    pub expressions: PathBuf,
+    /// Use only these vertices of the rig (e.g. the face area, "0-9408" for ICT FaceKit).
+    #[arg(long)]
+    pub keep_vertices: Option<String>,
+    #[arg(short, long, value_parser = crate::flags::output_folder)]
+    pub output: PathBuf,
+}
+
+/// Reads the rig's files and writes its expression fields to `files.output` (checked apart from
+/// the inputs before any work).
+pub fn from_files(a: &Files) -> Result<Fields> {
+    let mut inputs = vec![
+        ("--prior", a.prior.as_path()),
+        ("--reference-landmarks", &a.reference_landmarks),
+        ("--neutral", &a.neutral),
+        ("--expressions", &a.expressions),
+    ];
+    inputs.extend(a.landmarks.as_deref().map(|p| ("--landmarks", p)));
+    crate::output::check_output_folder(&a.output, &inputs)?;
+    let (gp, _) = read_gp(&a.prior)?;
+    let ref_lms = landmarks::read(&a.reference_landmarks)?;
+    let lms = match (&a.landmarks, &a.landmark_vertices) {
+        (Some(p), None) => {
+            let l = landmarks::read_3d(p)?;
+            landmarks::check_3d(p, &l)?;
+            NeutralLandmarks::Points(l)
+        }
+        (None, Some(spec)) => NeutralLandmarks::Vertices(spec.clone()),
+        _ => crate::bail!(
+            "give the neutral's landmarks with exactly one of --landmarks or --landmark-vertices"
+        ),
+    };
+    let rig = Rig {
+        prior: &gp,
+        reference_landmarks: &ref_lms,
+        neutral: a.neutral.clone(),
+        landmarks: lms,
+        expressions: a.expressions.clone(),
+        keep_vertices: a.keep_vertices.clone(),
+        options: Default::default(),
+    };
+    expression_fields(&rig, &a.output)
 }
 
 /// Registers the reference to the rig's neutral and writes one expression shape on the reference
