@@ -21,19 +21,6 @@ fn bad_value(base: &[&str], flag: &str, value: &str, outputs: &[&Path]) {
     refused(&args, Some(2), &[flag], outputs);
 }
 
-const IDS: [usize; 6] = [0, 7, 56, 63, 27, 36];
-
-fn lms_at(points: &[[f64; 3]]) -> Vec<Landmark> {
-    IDS.iter()
-        .zip(points)
-        .map(|(&v, &point)| Landmark {
-            id: format!("v{v}"),
-            point,
-            noise: None,
-        })
-        .collect()
-}
-
 /// `ref.ply` (8×8 curved grid, 170 mm), `ref.json` (six landmarks on vertices), `prior.h5`.
 struct Fixture {
     dir: tempfile::TempDir,
@@ -44,22 +31,7 @@ impl Fixture {
     fn new() -> Self {
         let dir = tempfile::tempdir().unwrap();
         let d = dir.path();
-        let mesh = common::symmetric_grid(8, 60.0);
-        mesh.write(&d.join("ref.ply")).unwrap();
-        let on: Vec<[f64; 3]> = IDS.iter().map(|&v| mesh.positions[v]).collect();
-        landmarks::write(&d.join("ref.json"), &lms_at(&on)).unwrap();
-        let o = run(&[
-            "prior",
-            "--reference",
-            &s(&d.join("ref.ply")),
-            "--config",
-            &config("gaussian-prior.toml"),
-            "--rank",
-            "8",
-            "-o",
-            &s(&d.join("prior.h5")),
-        ]);
-        assert!(o.status.success(), "{}", text(&o.stderr));
+        let mesh = grid_prior(d);
         Fixture { dir, mesh }
     }
 
@@ -71,7 +43,7 @@ impl Fixture {
         s(&self.d().join(f))
     }
 
-    /// `DIR/t.ply` (the reference moved a little) with landmarks at `points` (in IDS order).
+    /// `DIR/t.ply` (the reference moved a little) with landmarks at `points` (in GRID_LANDMARKS order).
     fn target(&self, dir: &str, points: &[[f64; 3]]) -> PathBuf {
         let d = self.d().join(dir);
         std::fs::create_dir_all(&d).unwrap();
@@ -80,7 +52,7 @@ impl Fixture {
             .transformed(|q| [q[0] + 1.0, q[1] - 0.5, q[2] + 0.3]);
         m.write(&d.join("t.ply")).unwrap();
         let l = d.join("t.json");
-        landmarks::write(&l, &lms_at(points)).unwrap();
+        landmarks::write(&l, &landmarks_at(points)).unwrap();
         l
     }
 

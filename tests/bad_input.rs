@@ -8,7 +8,7 @@
 
 mod common;
 
-use common::cli::{config, facemorph, put, run, s, state, text};
+use common::cli::{config, facemorph, grid_landmarks, put, run, s, state, text, GRID_LANDMARKS};
 
 use facemorph::landmarks::{self, Landmark};
 use facemorph::mesh::TriangleMesh;
@@ -82,18 +82,6 @@ fn assert_no_partials(d: &Path) {
     }
 }
 
-const IDS: [usize; 6] = [0, 7, 56, 63, 27, 36];
-
-fn lms_at(m: &TriangleMesh) -> Vec<Landmark> {
-    IDS.iter()
-        .map(|&v| Landmark {
-            id: format!("v{v}"),
-            point: m.positions[v],
-            noise: None,
-        })
-        .collect()
-}
-
 /// A small prior and what it was built from: `ref.ply` (8×8 grid, 170 mm), `ref.json`,
 /// `prior.h5` (rank 8), and `targets/t0` (the reference moved a little).
 struct Fixture {
@@ -104,24 +92,9 @@ struct Fixture {
 impl Fixture {
     fn new() -> Self {
         let dir = tempfile::tempdir().unwrap();
+        let mesh = common::cli::grid_prior(dir.path());
         let d = dir.path().to_path_buf();
         let d = d.as_path();
-        let mesh = common::symmetric_grid(8, 60.0);
-        mesh.write(&d.join("ref.ply")).unwrap();
-        landmarks::write(&d.join("ref.json"), &lms_at(&mesh)).unwrap();
-        let p = |f: &str| s(&d.join(f));
-        let o = run(&[
-            "prior",
-            "--reference",
-            &p("ref.ply"),
-            "--config",
-            &config("gaussian-prior.toml"),
-            "--rank",
-            "8",
-            "-o",
-            &p("prior.h5"),
-        ]);
-        assert!(o.status.success(), "{}", text(&o.stderr));
         let f = Fixture { dir, mesh };
         std::fs::create_dir(d.join("targets")).unwrap();
         f.target("targets", "t0", |q| [q[0] + 1.0, q[1] - 0.5, q[2] + 0.3]);
@@ -141,7 +114,7 @@ impl Fixture {
         let m = self.mesh.transformed(f);
         let d = self.d().join(dir);
         m.write(&d.join(format!("{name}.ply"))).unwrap();
-        landmarks::write(&d.join(format!("{name}.json")), &lms_at(&m)).unwrap();
+        landmarks::write(&d.join(format!("{name}.json")), &grid_landmarks(&m)).unwrap();
         m
     }
 
@@ -1409,7 +1382,8 @@ fn model_building_and_fitting_refuse_the_corpus() {
     let photo_lms = put(
         d,
         "photo.tlms",
-        IDS.iter()
+        GRID_LANDMARKS
+            .iter()
             .enumerate()
             .map(|(i, v)| format!("v{v} 1 {} {}\n", 30 + 6 * i, 40 + 3 * i))
             .collect::<String>(),

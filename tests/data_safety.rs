@@ -7,8 +7,10 @@
 
 mod common;
 
+use common::cli::{grid_landmarks, grid_prior};
+
 use facemorph::fit::face::FitModel;
-use facemorph::landmarks::{self, Landmark};
+use facemorph::landmarks;
 use facemorph::render::engine::CpuRenderer;
 use facemorph::render::likelihood::{PixelModel, Target};
 use facemorph::render::scene::Scene;
@@ -92,18 +94,6 @@ fn ok(o: &Output) -> String {
     text(o)
 }
 
-const IDS: [usize; 6] = [0, 7, 56, 63, 27, 36];
-
-fn grid_landmarks(m: &facemorph::mesh::TriangleMesh) -> Vec<Landmark> {
-    IDS.iter()
-        .map(|&v| Landmark {
-            id: format!("v{v}"),
-            point: m.positions[v],
-            noise: None,
-        })
-        .collect()
-}
-
 /// A photo of the dome model with its landmarks (`.tlms`), at `stem` in `dir`.
 fn photo(model: &Path, dir: &Path, stem: &str) {
     let momo = facemorph::model::file::read_momo(model).unwrap();
@@ -153,24 +143,7 @@ fn sandbox() -> tempfile::TempDir {
     std::fs::write(d.join("notes.txt"), "top notes").unwrap();
     std::fs::write(d.join("photos/notes.txt"), "photo notes").unwrap();
     std::fs::write(d.join("elsewhere/outside.txt"), "not facemorph's").unwrap();
-    let mesh = common::symmetric_grid(8, 60.0);
-    mesh.write(&d.join("models/ref.ply")).unwrap();
-    landmarks::write(&d.join("models/ref.json"), &grid_landmarks(&mesh)).unwrap();
-    let prior = facemorph(
-        d,
-        &[
-            "prior",
-            "--reference",
-            "models/ref.ply",
-            "--config",
-            concat!(env!("CARGO_MANIFEST_DIR"), "/assets/gaussian-prior.toml"),
-            "--rank",
-            "8",
-            "-o",
-            "models/prior.h5",
-        ],
-    );
-    ok(&prior);
+    let mesh = grid_prior(&d.join("models"));
     for (stem, dx) in [("t0", 1.0), ("..", -0.7)] {
         let m = mesh.transformed(|q| [q[0] + dx, q[1] - 0.5, q[2] + 0.3]);
         m.write(&d.join(format!("p/q/targets/{stem}.ply"))).unwrap();

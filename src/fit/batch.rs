@@ -280,20 +280,16 @@ pub fn run(b: &Batch, progress: &dyn Progress) -> Result<usize> {
                 continue;
             }
         };
-        let kept = match b.resume && job.output.exists() {
-            true => current(&job.output, &recipe),
-            false => Err(String::new()),
-        };
-        let outcome = if kept.is_ok() {
+        // None: nothing to keep; Some(Err(why)): a kept fit that is redone.
+        let kept = (b.resume && job.output.exists()).then(|| current(&job.output, &recipe));
+        let outcome = if let Some(Ok(())) = kept {
             Outcome::Kept
         } else {
-            if let Err(why) = kept.as_ref().map_err(|w| w.as_str()) {
-                if !why.is_empty() {
-                    eprintln!(
-                        "warning: {}: the kept fit is not usable ({why}); fitting it again",
-                        job.output.display()
-                    );
-                }
+            if let Some(Err(why)) = &kept {
+                eprintln!(
+                    "warning: {}: the kept fit is not usable ({why}); fitting it again",
+                    job.output.display()
+                );
             }
             let observer = progress.observer(job);
             let t = std::time::Instant::now();

@@ -346,12 +346,13 @@ pub fn run(a: &Batch, progress: &dyn Progress) -> Result<Vec<Row>> {
     std::fs::create_dir_all(&a.output).map_err(|e| Error::file(&a.output, e))?;
     result::remove_stale_partials(&a.output, None);
     progress.start(targets.len());
-    for (t, from) in &renamed {
+    for t in targets.iter().filter(|t| renamed.contains_key(&t.name)) {
         progress.warn(
             &t.name,
             &format!(
-                "{}: its stem '{from}' is not a plain folder name; its result goes to {}",
+                "{}: its stem '{}' is not a plain folder name; its result goes to {}",
                 t.mesh.display(),
+                renamed[&t.name],
                 a.output.join(&t.name).display()
             ),
         );
@@ -387,10 +388,7 @@ pub fn run(a: &Batch, progress: &dyn Progress) -> Result<Vec<Row>> {
                 progress,
             )
         });
-        let renamed_from = renamed
-            .iter()
-            .find(|(r, _)| r.name == t.name)
-            .map(|(_, from)| from.clone());
+        let renamed_from = renamed.get(&t.name).cloned();
         let row = match done {
             Ok((files, report)) => {
                 let r = TargetReport {
@@ -445,14 +443,14 @@ pub fn run(a: &Batch, progress: &dyn Progress) -> Result<Vec<Row>> {
 }
 
 /// Maps target names that are not plain folder names (`..` from `...obj`) to safe ones and
-/// refuses two targets with one result folder; returns the renamed targets with their old names.
-fn result_names(targets: &mut [TargetFiles]) -> Result<Vec<(TargetFiles, String)>> {
-    let mut renamed = Vec::new();
+/// refuses two targets with one result folder; returns the new names with the old ones.
+fn result_names(targets: &mut [TargetFiles]) -> Result<BTreeMap<String, String>> {
+    let mut renamed = BTreeMap::new();
     for t in targets.iter_mut() {
         let (name, mapped) = name::result_name(std::ffi::OsStr::new(&t.name));
         if mapped {
             let from = std::mem::replace(&mut t.name, name);
-            renamed.push((t.clone(), from));
+            renamed.insert(t.name.clone(), from);
         }
     }
     name::check_unique(targets.iter().map(|t| (t.name.as_str(), t.mesh.as_path())))?;

@@ -103,3 +103,46 @@ pub fn refused_with(
 pub fn refused(args: &[&str], code: Option<i32>, needles: &[&str], outputs: &[&Path]) -> String {
     refused_with(&mut facemorph(), args, code, needles, outputs)
 }
+
+/// The vertices of `super::symmetric_grid(8, …)` that carry the small prior's landmarks.
+pub const GRID_LANDMARKS: [usize; 6] = [0, 7, 56, 63, 27, 36];
+
+/// Landmarks `v{vertex}` at `points`, one per [`GRID_LANDMARKS`] entry.
+pub fn landmarks_at(points: &[[f64; 3]]) -> Vec<facemorph::landmarks::Landmark> {
+    GRID_LANDMARKS
+        .iter()
+        .zip(points)
+        .map(|(&v, &point)| facemorph::landmarks::Landmark {
+            id: format!("v{v}"),
+            point,
+            noise: None,
+        })
+        .collect()
+}
+
+/// The landmarks on `m`'s [`GRID_LANDMARKS`] vertices.
+pub fn grid_landmarks(m: &facemorph::mesh::TriangleMesh) -> Vec<facemorph::landmarks::Landmark> {
+    landmarks_at(&GRID_LANDMARKS.map(|v| m.positions[v]))
+}
+
+/// A small prior in `d`, made as a user makes one: `ref.ply` (8×8 grid, 170 mm), `ref.json`
+/// ([`grid_landmarks`]) and `prior.h5` (the Gaussian prior, rank 8, by `facemorph prior`).
+pub fn grid_prior(d: &Path) -> facemorph::mesh::TriangleMesh {
+    std::fs::create_dir_all(d).unwrap();
+    let mesh = super::symmetric_grid(8, 60.0);
+    mesh.write(&d.join("ref.ply")).unwrap();
+    facemorph::landmarks::write(&d.join("ref.json"), &grid_landmarks(&mesh)).unwrap();
+    let o = run(&[
+        "prior",
+        "--reference",
+        &s(&d.join("ref.ply")),
+        "--config",
+        &config("gaussian-prior.toml"),
+        "--rank",
+        "8",
+        "-o",
+        &s(&d.join("prior.h5")),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    mesh
+}
