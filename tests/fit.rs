@@ -478,29 +478,94 @@ fn the_bfm_mapping_keeps_the_sides_of_the_face() {
     }
 }
 
+/// The photo's landmarks on the model's landmark vertices.
+fn truth_landmarks(t: &Truth, fm: &FitModel) -> Vec<facemorph::fit::posterior::Landmark2d> {
+    let tlms = std::fs::read_to_string(&t.landmarks).unwrap();
+    tlms.lines()
+        .zip(&fm.model_landmark_vertices)
+        .map(|(line, &vertex)| {
+            let f: Vec<&str> = line.split_whitespace().collect();
+            facemorph::fit::posterior::Landmark2d {
+                id: f[0].into(),
+                target: [f[2].parse().unwrap(), f[3].parse().unwrap()],
+                vertex,
+                noise: facemorph::fit::landmark_noise::Noise::ISOTROPIC,
+            }
+        })
+        .collect()
+}
+
+/// The landmark MAP from the mean face at a wrong pose: no higher a cost than the truth's (whose
+/// landmarks fit exactly but whose coefficients the prior charges for), and a point where the
+/// cost's central differences vanish in every coefficient and pose parameter.
+#[test]
+fn the_landmark_map_is_a_stationary_maximum() {
+    use facemorph::fit::params::Parameters;
+    use facemorph::fit::posterior::Posterior;
+    let t = truth(0.35);
+    let fm = FitModel::new(common::dome_momo(50, 6, 3, 4), &t.model, 0).unwrap();
+    let photo = image::open(&t.photo).unwrap().to_rgb8();
+    let renderer = Box::new(CpuRenderer::new(
+        fm.morphable.clone(),
+        Arc::new(Target::new(&photo)),
+        PixelModel::default(),
+    ));
+    let post = Posterior::new(&fm, truth_landmarks(&t, &fm), 4.0, renderer);
+    let mut truth = Parameters::mean(t.scene, 6, 3, 4);
+    truth.shape = vec![1.0, -0.8, 0.5, 0.0, 0.3, -0.2];
+    truth.expression = vec![0.8, 0.0, -0.5];
+    let mut start = Parameters::mean(t.scene, 6, 3, 4);
+    start.scene.pose.yaw -= 0.25;
+    start.scene.pose.translation[1] += 20.0;
+    let cost = |p: &Parameters| -post.filter_terms(p).filter();
+    let map = facemorph::fit::landmark_map::solve(&post, &start, true, 100);
+    eprintln!(
+        "cost: start {:.3}, truth {:.3}, map {:.3}",
+        cost(&start),
+        cost(&truth),
+        cost(&map)
+    );
+    assert!(cost(&map) <= cost(&truth) + 1e-6);
+    let slope = |change: &dyn Fn(&mut Parameters, f64), h: f64| {
+        let at = |d: f64| {
+            let mut p = map.clone();
+            change(&mut p, d);
+            cost(&p)
+        };
+        (at(h) - at(-h)) / (2.0 * h)
+    };
+    // The start's slope in the first shape coefficient, for scale.
+    let mut s0 = start.clone();
+    s0.shape[0] += 1e-3;
+    let scale = ((cost(&s0) - cost(&start)) / 1e-3).abs();
+    for k in 0..6 {
+        let g = slope(&|p, d| p.shape[k] += d, 1e-3);
+        assert!(
+            g.abs() < 1e-2 * scale.max(1.0),
+            "shape {k}: slope {g} (start {scale})"
+        );
+    }
+    for k in 0..3 {
+        let g = slope(&|p, d| p.expression[k] += d, 1e-3);
+        assert!(g.abs() < 1e-2 * scale.max(1.0), "expression {k}: slope {g}");
+        let g = slope(&|p, d| p.scene.pose.translation[k] += d, 1e-3);
+        assert!(g.abs() < 1e-2, "translation {k}: slope {g}");
+    }
+    let g = slope(&|p, d| p.scene.pose.yaw += d, 1e-5);
+    assert!(g.abs() < 1.0, "yaw: slope {g}");
+}
+
 /// The MAP steps between the chains: the landmark term's gradient against central differences,
 /// then the ascent from the mean face at a wrong pose climbs the posterior and recovers the
 /// coefficients and the pose that made the photo.
 #[test]
 fn refine_climbs_the_posterior_towards_the_truth() {
     use facemorph::fit::params::Parameters;
-    use facemorph::fit::posterior::{Landmark2d, Posterior};
+    use facemorph::fit::posterior::Posterior;
     let t = truth(0.35);
     let fm = FitModel::new(common::dome_momo(50, 6, 3, 4), &t.model, 0).unwrap();
     let photo = image::open(&t.photo).unwrap().to_rgb8();
-    let tlms = std::fs::read_to_string(&t.landmarks).unwrap();
-    let lm: Vec<Landmark2d> = tlms
-        .lines()
-        .zip(&fm.model_landmark_vertices)
-        .map(|(line, &vertex)| {
-            let f: Vec<&str> = line.split_whitespace().collect();
-            Landmark2d {
-                id: f[0].into(),
-                target: [f[2].parse().unwrap(), f[3].parse().unwrap()],
-                vertex,
-            }
-        })
-        .collect();
+    let lm = truth_landmarks(&t, &fm);
     let target = Arc::new(Target::new(&photo));
     // With an occlusion prior: without one, a contour pixel turning background costs ~100 and
     // the point-sampled contour's jumps stop the ascent after a few steps (coefficient error

@@ -52,18 +52,12 @@ pub struct Synthetic {
     pub truth: Parameters,
 }
 
-fn gauss(rng: &mut impl Rng) -> f64 {
+pub(crate) fn gauss(rng: &mut impl Rng) -> f64 {
     StandardNormal.sample(rng)
 }
 
-/// One face of the model over a crop of `background`, with its landmarks (noisy and true).
-pub fn synthetic(
-    model: &FitModel,
-    background: &RgbImage,
-    rng: &mut impl Rng,
-    noise_px: f64,
-) -> Synthetic {
-    let size = 512u32;
+/// A random square crop of `background`, resampled to `size`².
+pub(crate) fn background_crop(background: &RgbImage, size: u32, rng: &mut impl Rng) -> RgbImage {
     let (bw, bh) = background.dimensions();
     let side = (bw.min(bh) / 2).max(16);
     let (x0, y0) = (
@@ -71,19 +65,11 @@ pub fn synthetic(
         rng.random_range(0..=bh - side),
     );
     let crop = image::imageops::crop_imm(background, x0, y0, side, side).to_image();
-    let back = image::imageops::resize(&crop, size, size, image::imageops::FilterType::Triangle);
-    let mut scene = Scene::new(size, size);
-    scene.pose.yaw = rng.random_range(-45f64..45.0).to_radians();
-    scene.pose.pitch = rng.random_range(-12f64..12.0).to_radians();
-    scene.pose.roll = rng.random_range(-8f64..8.0).to_radians();
-    // The face ~ half the picture's height.
-    let f = scene.camera.focal_px();
-    let distance = f * 220.0 / (0.5 * size as f64);
-    scene.pose.translation = [
-        rng.random_range(-10.0..10.0),
-        rng.random_range(-10.0..10.0),
-        -distance,
-    ];
+    image::imageops::resize(&crop, size, size, image::imageops::FilterType::Triangle)
+}
+
+/// An ambient light with a random direction and a little colour and second-order structure.
+pub(crate) fn random_light(rng: &mut impl Rng) -> ShLight {
     let mut light = ShLight::ambient(rng.random_range(0.7..1.1));
     for j in 1..4 {
         let v = rng.random_range(-0.5..0.5);
@@ -97,7 +83,31 @@ pub fn synthetic(
         let v = rng.random_range(-0.1..0.1);
         light.coefficients[j] = [v; 3];
     }
-    scene.light = light;
+    light
+}
+
+/// One face of the model over a crop of `background`, with its landmarks (noisy and true).
+pub fn synthetic(
+    model: &FitModel,
+    background: &RgbImage,
+    rng: &mut impl Rng,
+    noise_px: f64,
+) -> Synthetic {
+    let size = 512u32;
+    let back = background_crop(background, size, rng);
+    let mut scene = Scene::new(size, size);
+    scene.pose.yaw = rng.random_range(-45f64..45.0).to_radians();
+    scene.pose.pitch = rng.random_range(-12f64..12.0).to_radians();
+    scene.pose.roll = rng.random_range(-8f64..8.0).to_radians();
+    // The face ~ half the picture's height.
+    let f = scene.camera.focal_px();
+    let distance = f * 220.0 / (0.5 * size as f64);
+    scene.pose.translation = [
+        rng.random_range(-10.0..10.0),
+        rng.random_range(-10.0..10.0),
+        -distance,
+    ];
+    scene.light = random_light(rng);
     let mut draw = |n: usize, s: f64| (0..n).map(|_| s * gauss(rng)).collect::<Vec<f64>>();
     let truth = Parameters {
         scene,

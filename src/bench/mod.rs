@@ -8,6 +8,7 @@ pub mod prior;
 pub mod register;
 pub mod render;
 pub mod render_pipeline;
+pub mod scan_fit;
 
 /// Peak resident memory of this process (VmHWM), in MiB.
 pub fn peak_rss_mib() -> f64 {

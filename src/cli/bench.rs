@@ -26,6 +26,18 @@ pub enum Args {
         #[command(flatten)]
         settings: facemorph::fit::settings::Settings,
     },
+    /// Photo fitting judged in 3-D against real scans: menpo3d's james as photographed (the two
+    /// camera photos in his texture) and rendered, and held-out ICT FaceKit identities rendered;
+    /// each fitted from its landmarks and in full, and measured against its scan as NoW does.
+    FitScans {
+        /// The model (BFM-2017 layout with the 68 iBUG landmarks, e.g. out/model/ict-model.h5).
+        #[arg(long)]
+        model: PathBuf,
+        #[command(flatten)]
+        faces: bench::scan_fit::Faces,
+        #[command(flatten)]
+        settings: facemorph::fit::settings::Settings,
+    },
     /// Known-truth correspondence (Gaussian and face prior, three target extents), then
     /// Algorithm 1's time at ~10k and full resolution with a rank-1000 face prior, GPU and CPU twin.
     Register {
@@ -104,6 +116,11 @@ pub fn run(a: Args) -> Result<()> {
             faces,
             settings,
         } => bench::fit::report(&model, &background, faces, &settings, &mut print),
+        Args::FitScans {
+            model,
+            faces,
+            settings,
+        } => bench::scan_fit::report(&model, &faces, &settings, &mut print),
         Args::IctModel {
             facekit,
             face_vertices,

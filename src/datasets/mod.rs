@@ -2,5 +2,6 @@
 //! targets with known truth from the ICT FaceKit model.
 
 pub mod ict;
+pub mod james;
 pub mod known_truth;
 pub mod reference;

@@ -13,6 +13,7 @@
 pub mod correspondence;
 pub mod landmarks;
 pub mod regions;
+pub mod scan_error;
 
 use crate::error::{Error, Result};
 use crate::mesh::TriangleMesh;

@@ -1,7 +1,9 @@
 //! Fitting a model to a photo (analysis by synthesis, paper §5): `face` (the model as rendered),
-//! `crop` (the fitting image), `background` (the pixels its background histogram counts), `init` (pose from landmarks), `posterior`, `proposals`, `chain`
-//! (Metropolis–Hastings with landmark-filtered delayed acceptance), `run` (one photo), `folder`
-//! (what a fit writes) and `result` (the fit folder the viewer reads).
+//! `crop` (the fitting image), `background` (the pixels its background histogram counts), `init`
+//! (pose from landmarks), `landmark_noise` (each landmark's uncertainty), `landmark_map` (the
+//! landmark fit's maximum), `posterior`, `proposals`, `chain` (Metropolis–Hastings with
+//! landmark-filtered delayed acceptance), `run` (one photo), `folder` (what a fit writes) and
+//! `result` (the fit folder the viewer reads).
 
 pub mod background;
 pub mod batch;
@@ -10,6 +12,8 @@ pub mod crop;
 pub mod face;
 pub mod folder;
 pub mod init;
+pub mod landmark_map;
+pub mod landmark_noise;
 pub mod params;
 pub mod posterior;
 pub mod proposals;

@@ -13,7 +13,6 @@ use super::face::FitModel;
 use super::params::Parameters;
 use crate::error::Result;
 use crate::render::engine::Renderer;
-use crate::render::likelihood;
 use crate::render::morphable::Basis;
 
 pub struct Landmark2d {
@@ -21,6 +20,8 @@ pub struct Landmark2d {
     /// Fitting-image pixels.
     pub target: [f64; 2],
     pub vertex: u32,
+    /// This landmark's uncertainty in multiples of the posterior's σ.
+    pub noise: super::landmark_noise::Noise,
 }
 
 pub struct Posterior<'a> {
@@ -31,6 +32,8 @@ pub struct Posterior<'a> {
     pub renderer: Box<dyn Renderer + 'a>,
     /// Weight of the image term (1 = the independent-pixel likelihood as it is).
     pub image_weight: f64,
+    /// ln distance ~ N(ln mean, σ²): (mean mm, σ).
+    pub distance_prior: Option<(f64, f64)>,
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -67,6 +70,7 @@ impl<'a> Posterior<'a> {
             sigma,
             renderer,
             image_weight: 1.0,
+            distance_prior: None,
         }
     }
 
@@ -79,6 +83,12 @@ impl<'a> Posterior<'a> {
             lp += gauss(ct.gain[c], 1.0, 0.25) + gauss(ct.offset[c], 0.0, 0.1);
         }
         lp += gauss(ct.contrast, 1.0, 0.25);
+        if let Some((mean, s)) = self.distance_prior {
+            let d = -p.scene.pose.translation[2];
+            if d > 0.0 {
+                lp += gauss(d.ln(), mean.ln(), s);
+            }
+        }
         let cam = &p.scene.camera;
         if !(cam.focal_length > 0.0 && -p.scene.pose.translation[2] > cam.near) {
             return f64::NEG_INFINITY;
@@ -105,7 +115,6 @@ impl<'a> Posterior<'a> {
         let x = self.rows.instance(&a);
         let r = p.scene.pose.rotation();
         let cam = &p.scene.camera;
-        let s2 = self.sigma * self.sigma;
         let mut g = vec![0.0; a.len()];
         let mut rotation = [[0.0; 3]; 3];
         let mut translation = [0.0; 3];
@@ -114,7 +123,7 @@ impl<'a> Posterior<'a> {
             let Some((q, _)) = cam.project(e) else {
                 continue;
             };
-            let dq = [0, 1].map(|k| -(q[k] - l.target[k]) / s2);
+            let dq = l.noise.gradient(q, l.target, self.sigma);
             let de = glam::DVec3::from(cam.pull_back(e, dq));
             let dx = r.transpose() * de;
             for a in 0..3 {
@@ -131,12 +140,38 @@ impl<'a> Posterior<'a> {
         (g, rotation, translation)
     }
 
+    /// ∂(projected landmark coordinate)/∂(position coefficient): two rows (x, y) per landmark,
+    /// each over the shape then the expression coefficients; zero rows behind the camera.
+    pub fn landmark_jacobian(&self, p: &Parameters) -> Vec<Vec<f64>> {
+        let a = self.model.position_coefficients(&p.shape, &p.expression);
+        let x = self.rows.instance(&a);
+        let r = p.scene.pose.rotation();
+        let cam = &p.scene.camera;
+        let mut out = vec![];
+        for (i, v) in x.chunks_exact(3).enumerate() {
+            let e = p.scene.pose.apply([v[0] as f64, v[1] as f64, v[2] as f64]);
+            let visible = cam.project(e).is_some();
+            for d in [[1.0, 0.0], [0.0, 1.0]] {
+                let mut row = vec![0.0; a.len()];
+                if visible {
+                    let dx = r.transpose() * glam::DVec3::from(cam.pull_back(e, d));
+                    for (k, rk) in row.iter_mut().enumerate() {
+                        let u = &self.rows.column(k)[3 * i..3 * i + 3];
+                        *rk = u[0] as f64 * dx.x + u[1] as f64 * dx.y + u[2] as f64 * dx.z;
+                    }
+                }
+                out.push(row);
+            }
+        }
+        out
+    }
+
     pub fn landmark_term(&self, p: &Parameters) -> f64 {
         self.project(p)
             .iter()
             .zip(&self.landmarks)
             .map(|(q, l)| match q {
-                Some(q) => likelihood::landmark(*q, l.target, self.sigma),
+                Some(q) => l.noise.log_density(*q, l.target, self.sigma),
                 None => f64::NEG_INFINITY,
             })
             .sum()

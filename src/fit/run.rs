@@ -35,6 +35,14 @@ pub const IMAGE_WEIGHT: f64 = 0.05;
 /// landmarks bunched at a point, which no pose explains.
 pub const MIN_FACE_PX: f64 = 8.0;
 
+/// ln of the face's distance ~ N(ln 1 m, 0.5²) (mm, σ): selfies to portraits within 2σ.
+/// Measured on `bench fit-scans` (landmark fits, 10 faces): 1.068 ± 0.039 mm with the default
+/// lens and a flat prior, 1.045 ± 0.053 with this, 1.050 ± 0.056 centred at 1.5 m.
+pub const DISTANCE_PRIOR: (f64, f64) = (1000.0, 0.5);
+
+/// Levenberg–Marquardt steps of the landmark fit's maximum (it converges in 5–20).
+const LANDMARK_MAP_STEPS: usize = 50;
+
 /// The MAP steps' gradients come from the fitting image downsampled by this factor.
 const REFINE_FACTOR: u32 = 2;
 
@@ -353,13 +361,19 @@ pub fn fit(
     let (cw, ch) = image.dimensions();
     let outside = super::background::outside_face(&in_crop, cw as usize, ch as usize);
     let target = Arc::new(Target::with_background(&image, &outside));
+    let noise = super::landmark_noise::ibug(
+        &used.iter().map(|(id, _, _)| id.clone()).collect::<Vec<_>>(),
+        &in_crop,
+    );
     let lm: Vec<Landmark2d> = used
         .iter()
         .zip(&in_crop)
-        .map(|((id, _, v), q)| Landmark2d {
+        .zip(noise)
+        .map(|(((id, _, v), q), noise)| Landmark2d {
             id: id.clone(),
             target: *q,
             vertex: *v,
+            noise,
         })
         .collect();
     // The photo's camera is unknown: start from the default lens for the photo's width (as
@@ -384,6 +398,19 @@ pub fn fit(
             "no pose explains these landmarks (are they degenerate, e.g. all on a line?)",
         )
     })?;
+    // The default lens puts a face that fills a photo ~30 cm away, where perspective is strong;
+    // the landmarks barely tell the distance, and a wrong strong perspective bends the shape
+    // (the landmark fit of james's photos, taken from 1.5 m: 1.13 / 1.32 mm from the scan at the
+    // true distance; from the default lens a 41-face model's was 1.63 / 1.69 against 1.14 / 1.33).
+    // So the fit starts at the prior's typical distance, focal length scaled to keep the size.
+    {
+        let k = DISTANCE_PRIOR.0 / -scene.pose.translation[2];
+        scene.camera.focal_length *= k;
+        scene.pose.translation = scene.pose.translation.map(|v| v * k);
+        if let Some(p) = init::pose_from_landmarks(&scene.camera, &mean3, &targets) {
+            scene.pose = p;
+        }
+    }
     let start = Parameters::mean(
         scene,
         model.shape_rank,
@@ -393,6 +420,7 @@ pub fn fit(
     let renderer = renderer(model, target.clone(), o.pixel, o.backend)?;
     let backend = renderer.backend();
     let mut post = Posterior::new(model, lm, o.landmark_sigma, renderer);
+    post.distance_prior = Some(DISTANCE_PRIOR);
     post.image_weight = o.image_weight;
     let mut rng = rand::rngs::StdRng::seed_from_u64(o.seed);
     let mut light = LightFit::new(model, &image, o.pixel);
@@ -415,7 +443,12 @@ pub fn fit(
     // The image chain starts from the landmark fit with light and colour by least squares,
     // alternated (each depends on the other): random walks over 200 colour coefficients would
     // take far longer than the chain to get there.
-    let mut start = lchain.best.clone();
+    // The landmark fit is the maximum from the chain's best sample: that sample lies, in every
+    // direction the landmarks leave free, as far out as a prior sample, a random face's worth of
+    // shape (on `bench fit-scans`, 10 faces: 1.219 → 1.100 mm from the scans, james's photos
+    // 1.47 / 1.78 → 1.14 / 1.42).
+    let lbest = super::landmark_map::solve(&post, &lchain.best, expression, LANDMARK_MAP_STEPS);
+    let mut start = lbest.clone();
     // The image term's weight tempers the colour fit alike (σ / √w): untempered, the colour
     // comes out 4× the prior's typical norm, and the chain bends the shape to match it.
     let sigma = o.pixel.sigma / o.image_weight.max(1e-12).sqrt();
@@ -443,7 +476,7 @@ pub fn fit(
         refined = Some(report);
     }
     let mut light_fit = |p: &Parameters| light.fit(p);
-    let after_landmarks = error_px(&post, &lchain.best, &crop, &points);
+    let after_landmarks = error_px(&post, &lbest, &crop, &points);
     // The image chain's first quarter moves only colour, light and colour transform: with the
     // shape free from the start, the peaked pixel likelihood bends the shape to make up for the
     // mean colour and the first light, and the landmark chain's shape gets worse instead of better.

@@ -1,0 +1,494 @@
+//! Photo fitting judged in 3-D against real geometry: photos of faces whose scans are known, each
+//! fitted from its landmarks alone and in full, every fitted face measured against the scan as
+//! NoW does (`eval::scan_error`) beside what no fit gives (the model's mean, the reference).
+//!
+//! The photos: menpo3d's james as photographed (`datasets::james`: the two camera photos inside
+//! its texture, their cameras recovered from the scan, its landmarks projected), and renderings of
+//! scans under a random pose (yaw ±45°), light and lens, over crops of a background photo — james
+//! in his texture's colours, and ICT FaceKit identities drawn with another seed than any model
+//! of `scripts/build-model` saw, in a plain skin colour.
+
+use crate::datasets::{ict, james};
+use crate::error::{Error, Result};
+use crate::eval::scan_error::{Scan, ScanError};
+use crate::fit::face::FitModel;
+use crate::fit::run::{self, Options};
+use crate::mesh::TriangleMesh;
+use crate::render::camera::Camera;
+use crate::render::engine::CpuRenderer;
+use crate::render::likelihood::{PixelModel, Target};
+use crate::render::morphable::{Basis, Morphable};
+use crate::render::scene::Scene;
+use image::RgbImage;
+use rand::{Rng, SeedableRng};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// iBUG-68's nose tip, outer eye corners.
+const NOSE_TIP: usize = 30;
+const OUTER_EYES: [usize; 2] = [36, 45];
+/// A plain skin albedo for scans without colour.
+const SKIN: [f32; 3] = [0.78, 0.6, 0.5];
+/// Held-out ICT identities are drawn with this seed (`scripts/build-model` uses 2).
+const ICT_SEED: u64 = 1001;
+
+/// Which faces: the photos and renderings `cases` makes.
+#[derive(clap::Args, Clone, Debug)]
+pub struct Faces {
+    /// Folder with james.obj, james.jpg and james.ljson (../shared/data/menpo3d).
+    #[arg(long)]
+    pub menpo3d: PathBuf,
+    /// A photo whose crops are the renderings' backgrounds (../shared/data/images/astronaut.png).
+    #[arg(long)]
+    pub background: PathBuf,
+    /// The extracted ICT FaceKit (out/ict/ict_facekit); without it, no ICT faces.
+    #[arg(long)]
+    pub facekit: Option<PathBuf>,
+    /// Held-out ICT identities rendered (0–100; the first also with an expression).
+    #[arg(long, default_value_t = 5, value_parser = crate::flags::count(0, 100))]
+    pub ict_faces: usize,
+    /// Renderings of james (0–100).
+    #[arg(long, default_value_t = 2, value_parser = crate::flags::count(0, 100))]
+    pub james_renders: usize,
+}
+
+pub struct Case {
+    pub name: String,
+    /// A real photograph (not a rendering).
+    pub real: bool,
+    pub photo: RgbImage,
+    /// iBUG ids "0"–"67", photo pixels.
+    pub landmarks: Vec<(String, [f64; 2])>,
+    pub scan: Arc<Scan>,
+    pub camera: Camera,
+    pub yaw_deg: f64,
+}
+
+/// A scan to render: its mesh (mm, face towards +z, y up), per-vertex colours and landmarks.
+struct Subject {
+    name: String,
+    mesh: TriangleMesh,
+    colors: Vec<[f32; 3]>,
+    landmarks: Vec<[f64; 3]>,
+    scan: Arc<Scan>,
+}
+
+/// The cases: james's two photos, his renderings and one of each held-out ICT identity (when
+/// the FaceKit is given) over crops of the background.
+pub fn cases(f: &Faces, seed: u64) -> Result<Vec<Case>> {
+    let background = crate::fit::batch::read_photo(&f.background)?;
+    let (menpo3d, renders, ict_faces) = (f.menpo3d.as_path(), f.james_renders, f.ict_faces);
+    let facekit = f.facekit.as_deref();
+    let j = james::load(menpo3d)?;
+    let james_scan = Arc::new(Scan::new(&j.scan, &j.landmarks, NOSE_TIP)?);
+    let mut out = vec![];
+    for p in j.photos {
+        out.push(Case {
+            name: p.name,
+            real: true,
+            photo: p.image,
+            landmarks: p.landmarks,
+            scan: james_scan.clone(),
+            camera: p.camera,
+            yaw_deg: p.pose.yaw.to_degrees(),
+        });
+    }
+    let mut subjects = vec![];
+    if renders > 0 {
+        subjects.push(james_subject(menpo3d, &j.scan, &j.landmarks, james_scan)?);
+    }
+    if let Some(dir) = facekit.filter(|_| ict_faces > 0) {
+        let kit = ict::load(dir, ict::FACE_VERTICES)?;
+        let drawn = ict::generate(
+            &kit,
+            &ict::GenOptions {
+                n: ict_faces,
+                seed: ICT_SEED,
+                holes: 0,
+                noise: 0.0,
+                expressions_of: 1,
+                expressions_each: 1,
+            },
+        )?;
+        for s in drawn {
+            let landmarks: Vec<[f64; 3]> = s.landmarks.iter().map(|l| l.point).collect();
+            let scan = Arc::new(Scan::new(&s.mesh, &landmarks, NOSE_TIP)?);
+            subjects.push(Subject {
+                name: s.name,
+                colors: vec![SKIN; s.mesh.positions.len()],
+                mesh: s.mesh,
+                landmarks,
+                scan,
+            });
+        }
+    }
+    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+    for (k, s) in subjects.iter().enumerate() {
+        let n = if k == 0 && renders > 0 { renders } else { 1 };
+        for r in 0..n {
+            let mut case = render(s, &background, &mut rng);
+            if n > 1 {
+                case.name = format!("{}-render{}", s.name, r + 1);
+            }
+            out.push(case);
+        }
+    }
+    Ok(out)
+}
+
+/// james coloured from his texture (the texel at each vertex).
+fn james_subject(
+    dir: &Path,
+    scan: &TriangleMesh,
+    landmarks: &[[f64; 3]],
+    error: Arc<Scan>,
+) -> Result<Subject> {
+    let t = crate::mesh::texture::TexturedMesh::read(&dir.join("james.obj"))?;
+    let mut colors = vec![SKIN; scan.positions.len()];
+    for (tri, uv) in t.uv_triangles.iter().enumerate() {
+        let (Some(uv), Some(tex)) = (uv, t.triangle_texture[tri]) else {
+            continue;
+        };
+        for (v, c) in t.mesh.triangles[tri].iter().zip(uv) {
+            colors[*v as usize] = t.textures[tex as usize].sample(t.uvs[*c as usize]);
+        }
+    }
+    Ok(Subject {
+        name: "james".into(),
+        mesh: scan.clone(),
+        colors,
+        landmarks: landmarks.to_vec(),
+        scan: error,
+    })
+}
+
+/// The subject under a random pose, light and lens (a field of view from a phone's to a
+/// portrait lens's), its face about half the picture's height, landmarks with 1 px of noise.
+fn render(s: &Subject, background: &RgbImage, rng: &mut impl Rng) -> Case {
+    let size = 512u32;
+    let back = super::fit::background_crop(background, size, rng);
+    let centre: [f64; 3] = std::array::from_fn(|a| {
+        s.landmarks.iter().map(|p| p[a]).sum::<f64>() / s.landmarks.len() as f64
+    });
+    let positions: Vec<f32> = s
+        .mesh
+        .positions
+        .iter()
+        .flat_map(|p| [0, 1, 2].map(|a| (p[a] - centre[a]) as f32))
+        .collect();
+    let morphable = Arc::new(Morphable {
+        triangles: s.mesh.triangles.clone(),
+        positions: Basis::constant(positions),
+        colors: Basis::constant(s.colors.iter().flatten().copied().collect()),
+    });
+    let mut scene = Scene::new(size, size);
+    let focal = size as f64 * rng.random_range(1f64.ln()..6f64.ln()).exp();
+    scene.camera = Camera::from_pixels(size, size, focal, [0.5 * size as f64; 2]);
+    scene.pose.yaw = rng.random_range(-45f64..45.0).to_radians();
+    scene.pose.pitch = rng.random_range(-12f64..12.0).to_radians();
+    scene.pose.roll = rng.random_range(-8f64..8.0).to_radians();
+    let distance = focal * 200.0 / (0.5 * size as f64);
+    scene.pose.translation = [
+        rng.random_range(-10.0..10.0),
+        rng.random_range(-10.0..10.0),
+        -distance,
+    ];
+    scene.light = super::fit::random_light(rng);
+    let mut cpu = CpuRenderer::new(
+        morphable,
+        Arc::new(Target::new(&back)),
+        PixelModel::default(),
+    );
+    let photo = cpu.buffers(&scene, &[], &[]).over(&back, 1.0);
+    let landmarks = s
+        .landmarks
+        .iter()
+        .enumerate()
+        .filter_map(|(i, p)| {
+            let x = [p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]];
+            let (q, _) = scene.camera.project(scene.pose.apply(x))?;
+            let n = [0, 1].map(|_| super::fit::gauss(rng));
+            Some((
+                i.to_string(),
+                [q[0] + n[0], q[1] + n[1]].map(|v| v.clamp(0.0, size as f64)),
+            ))
+        })
+        .collect();
+    Case {
+        name: s.name.clone(),
+        real: false,
+        photo,
+        landmarks,
+        scan: s.scan.clone(),
+        camera: scene.camera,
+        yaw_deg: scene.pose.yaw.to_degrees(),
+    }
+}
+
+/// One case's figures.
+#[derive(Clone, Debug)]
+pub struct Row {
+    pub name: String,
+    pub real: bool,
+    pub yaw_deg: f64,
+    /// The model's mean and its reference, unfitted.
+    pub mean: ScanError,
+    pub reference: ScanError,
+    /// The model fitted to the scan itself.
+    pub floor: ScanError,
+    /// Landmark fit, full fit.
+    pub fits: Vec<ScanError>,
+    /// Mean 2-D landmark error of each fit, % of the given outer-eye-corner distance.
+    pub landmarks_pct: Vec<f64>,
+    /// Fitted / true focal length of each fit.
+    pub focal_ratio: Vec<f64>,
+    pub secs: Vec<f64>,
+}
+
+/// The model's face as a mesh and its 68 landmarks, for shape and expression coefficients.
+fn face(model: &FitModel, shape: &[f64], expression: &[f64]) -> (TriangleMesh, Vec<[f64; 3]>) {
+    let mesh = model.momo.instance(shape, expression, &[]);
+    let lm = model
+        .model_landmark_vertices
+        .iter()
+        .map(|&v| mesh.positions[v as usize])
+        .collect();
+    (mesh, lm)
+}
+
+/// The model's own best for a scan: shape and expression fitted to the scan in 3-D (closest
+/// points, each round a least-squares solve for the coefficients under a weak prior, then the
+/// alignment again), measured as a fit is. What no photo fit can beat.
+fn floor(model: &FitModel, scan: &Scan, order: &[usize]) -> Result<ScanError> {
+    let basis = &model.full.positions;
+    let k = basis.rank();
+    let mut alpha = vec![0.0; k];
+    let pick = |v: Vec<[f64; 3]>| order.iter().map(|&i| v[i]).collect::<Vec<_>>();
+    let (ns, ne) = (model.shape_rank, model.expression_rank);
+    let face_of = |a: &[f64]| face(model, &a[..ns], &a[ns..ns + ne]);
+    for _ in 0..8 {
+        let (mesh, lm) = face_of(&alpha);
+        let (t, _) = scan.align(&mesh, &pick(lm))?;
+        let surface = crate::closest_point::SurfaceIndex::new(&mesh)?;
+        let moved: Vec<[f64; 3]> = scan
+            .points()
+            .iter()
+            .map(|p| crate::similarity::apply(&t, *p))
+            .collect();
+        let mut ata = faer::Mat::<f64>::zeros(k, k);
+        let mut atb = vec![0.0; k];
+        let mut row = vec![0.0; k];
+        for (p, hit) in moved.iter().zip(surface.closest_all(&moved)) {
+            if hit.on_boundary || hit.triangle == u32::MAX {
+                continue;
+            }
+            let tri = mesh.triangles[hit.triangle as usize];
+            for c in 0..3 {
+                let mut mean = 0.0;
+                row.iter_mut().for_each(|r| *r = 0.0);
+                for (corner, &v) in tri.iter().enumerate() {
+                    let i = 3 * v as usize + c;
+                    mean += hit.bary[corner] * basis.mean[i] as f64;
+                    for (j, r) in row.iter_mut().enumerate() {
+                        *r += hit.bary[corner] * basis.column(j)[i] as f64;
+                    }
+                }
+                let rhs = p[c] - mean;
+                for a in 0..k {
+                    atb[a] += row[a] * rhs;
+                    for b in a..k {
+                        ata[(a, b)] += row[a] * row[b];
+                    }
+                }
+            }
+        }
+        for a in 0..k {
+            // A weak prior (1 mm² of noise per coordinate): the scan decides.
+            ata[(a, a)] += 1.0;
+            for b in 0..a {
+                ata[(a, b)] = ata[(b, a)];
+            }
+        }
+        let chol = ata
+            .llt(faer::Side::Lower)
+            .map_err(|e| Error::msg(format!("the model's floor: {e:?}")))?;
+        let rhs = faer::Mat::<f64>::from_fn(k, 1, |i, _| atb[i]);
+        let x = faer::linalg::solvers::Solve::solve(&chol, &rhs);
+        alpha = (0..k).map(|i| x[(i, 0)]).collect();
+    }
+    let (mesh, lm) = face_of(&alpha);
+    scan.error(&mesh, &pick(lm))
+}
+
+/// The model's landmarks in iBUG order (ids "0"–"67"); an error when one is missing.
+fn ibug_order(model: &FitModel) -> Result<Vec<usize>> {
+    (0..68)
+        .map(|i| {
+            model
+                .momo
+                .landmarks
+                .iter()
+                .position(|l| l.id == i.to_string())
+                .ok_or_else(|| Error::msg(format!("the model has no iBUG landmark '{i}'")))
+        })
+        .collect()
+}
+
+/// Fits one case: the landmark fit, then (with image steps) the full fit.
+pub fn run_case(model: &FitModel, case: &Case, o: &Options) -> Result<Row> {
+    let order = ibug_order(model)?;
+    let pick = |v: Vec<[f64; 3]>| order.iter().map(|&i| v[i]).collect::<Vec<_>>();
+    let (mean, mean_lm) = face(model, &[], &[]);
+    let reference = model.momo.reference.clone();
+    let ref_lm: Vec<[f64; 3]> = model
+        .model_landmark_vertices
+        .iter()
+        .map(|&v| reference.positions[v as usize])
+        .collect();
+    let mut row = Row {
+        name: case.name.clone(),
+        real: case.real,
+        yaw_deg: case.yaw_deg,
+        mean: case.scan.error(&mean, &pick(mean_lm))?,
+        reference: case.scan.error(&reference, &pick(ref_lm))?,
+        floor: floor(model, &case.scan, &order)?,
+        fits: vec![],
+        landmarks_pct: vec![],
+        focal_ratio: vec![],
+        secs: vec![],
+    };
+    let eyes = {
+        let p = |i: usize| case.landmarks[i].1;
+        let (a, b) = (p(OUTER_EYES[0]), p(OUTER_EYES[1]));
+        ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+    };
+    let steps = if o.image_steps > 0 {
+        vec![0, o.image_steps]
+    } else {
+        vec![0]
+    };
+    let here = Path::new(&case.name);
+    for image_steps in steps {
+        let opts = Options {
+            image_steps,
+            ..o.clone()
+        };
+        let t = Instant::now();
+        let fit = run::fit(
+            model,
+            &case.photo,
+            here,
+            &case.landmarks,
+            here,
+            &opts,
+            &crate::fit::chain::Quiet,
+        )?;
+        row.secs.push(t.elapsed().as_secs_f64());
+        let p = &fit.details.parameters;
+        let (mesh, lm) = face(model, &p.shape, &p.expression);
+        row.fits.push(case.scan.error(&mesh, &pick(lm))?);
+        let d: f64 = fit
+            .fitted
+            .iter()
+            .zip(&fit.landmarks)
+            .map(|(a, (_, b, _))| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt())
+            .sum::<f64>()
+            / fit.fitted.len() as f64;
+        row.landmarks_pct.push(100.0 * d / eyes);
+        row.focal_ratio
+            .push(fit.details.photo_camera.focal_px() / case.camera.focal_px());
+    }
+    Ok(row)
+}
+
+fn mean_se(v: &[f64]) -> (f64, f64) {
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+    (m, (var / n).sqrt())
+}
+
+/// `bench fit-scans` as a table, with the counts the acceptance asks for.
+pub fn report(
+    model_path: &Path,
+    faces: &Faces,
+    settings: &crate::fit::settings::Settings,
+    out: &mut dyn FnMut(String),
+) -> Result<()> {
+    settings.check()?;
+    let o = settings.options(None);
+    let model = crate::fit::batch::load_model(model_path, settings.fitting_vertices)?;
+    let cases = cases(faces, settings.seed)?;
+    out(format!("machine: {}", super::machine()));
+    out(format!(
+        "model {}: shape {} + expression {} components; {} landmark steps, {} image steps",
+        model_path.display(),
+        model.shape_rank,
+        model.expression_rank,
+        o.landmark_steps,
+        o.image_steps
+    ));
+    out("3-D error: median scan-to-mesh distance (mm) after landmark similarity + ICP with scale, scan points within 95 mm of the nose tip".into());
+    out(format!(
+        "{:<22} {:>6} {:>6} {:>6} {:>6} {:>14} {:>13} {:>13} {:>11}",
+        "face",
+        "yaw",
+        "mean",
+        "ref.",
+        "floor",
+        "fit lm / full",
+        "2-D (% eyes)",
+        "focal ratio",
+        "time (s)"
+    ));
+    let mut rows = vec![];
+    for case in &cases {
+        let r = run_case(&model, case, &o)?;
+        let pair = |v: Vec<String>| v.join(" / ");
+        out(format!(
+            "{:<22} {:>6.1} {:>6.3} {:>6.3} {:>6.3} {:>14} {:>13} {:>13} {:>11}",
+            format!("{}{}", r.name, if r.real { " (photo)" } else { "" }),
+            r.yaw_deg,
+            r.mean.median_mm,
+            r.reference.median_mm,
+            r.floor.median_mm,
+            pair(
+                r.fits
+                    .iter()
+                    .map(|e| format!("{:.3}", e.median_mm))
+                    .collect()
+            ),
+            pair(r.landmarks_pct.iter().map(|e| format!("{e:.2}")).collect()),
+            pair(r.focal_ratio.iter().map(|e| format!("{e:.2}")).collect()),
+            pair(r.secs.iter().map(|e| format!("{e:.1}")).collect()),
+        ));
+        rows.push(r);
+    }
+    let last = |r: &Row| r.fits.last().map_or(f64::NAN, |e| e.median_mm);
+    let col = |f: &dyn Fn(&Row) -> f64| mean_se(&rows.iter().map(f).collect::<Vec<_>>());
+    let show = |(m, s): (f64, f64)| format!("{m:.3} ± {s:.3}");
+    out(format!(
+        "mean ± standard error over {} faces (mm): model mean {}, reference {}, the model fitted to the scan {}, landmark fit {}, full fit {}",
+        rows.len(),
+        show(col(&|r| r.mean.median_mm)),
+        show(col(&|r| r.reference.median_mm)),
+        show(col(&|r| r.floor.median_mm)),
+        show(col(&|r| r.fits[0].median_mm)),
+        show(col(&last)),
+    ));
+    let count = |f: &dyn Fn(&Row) -> bool| rows.iter().filter(|r| f(r)).count();
+    out(format!(
+        "the fit is closer to the scan than the model mean on {} of {} faces, than the landmark fit on {}, than the reference on {}",
+        count(&|r| last(r) < r.mean.median_mm),
+        rows.len(),
+        count(&|r| last(r) < r.fits[0].median_mm),
+        count(&|r| last(r) < r.reference.median_mm),
+    ));
+    out(format!(
+        "mean scan-to-mesh distance, model mean / fit: {:.3} / {:.3} mm",
+        col(&|r| r.mean.mean_mm).0,
+        col(&|r| r.fits.last().map_or(f64::NAN, |e| e.mean_mm)).0
+    ));
+    Ok(())
+}
