@@ -274,7 +274,7 @@ pub fn decompose(p: &Projection, width: u32, height: u32) -> Option<(Camera, Pos
     // OpenCV's camera frame (x right, y down, z forward) to this project's (y up, z backward).
     let flip = DMat3::from_diagonal(DVec3::new(1.0, -1.0, -1.0));
     let r = flip * DMat3::from_cols(r0, r1, r2).transpose();
-    let (yaw, pitch, roll) = crate::fit::init::angles(r);
+    let (yaw, pitch, roll) = crate::render::pose::angles(r);
     let t = flip * DVec3::new(tx, ty, tz);
     Some((
         camera,

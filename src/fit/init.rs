@@ -7,15 +7,7 @@ use crate::render::camera::Camera;
 use crate::render::pose::Pose;
 use glam::{DMat3, DVec3};
 
-/// yaw, pitch, roll of R = Rz(roll)·Rx(pitch)·Ry(yaw) (see `render::pose`).
-pub fn angles(r: DMat3) -> (f64, f64, f64) {
-    // Row 2 of R is row 2 of Rx·Ry: (−cos p sin y, sin p, cos p cos y).
-    let m = |i: usize, j: usize| r.col(j)[i];
-    let pitch = m(2, 1).clamp(-1.0, 1.0).asin();
-    let yaw = (-m(2, 0)).atan2(m(2, 2));
-    let roll = (-m(0, 1)).atan2(m(1, 1));
-    (yaw, pitch, roll)
-}
+pub use crate::render::pose::angles;
 
 fn residuals(camera: &Camera, pose: &Pose, model: &[[f64; 3]], image: &[[f64; 2]]) -> Vec<f64> {
     let mut r = Vec::with_capacity(2 * model.len());

@@ -78,6 +78,16 @@ impl Pose {
     }
 }
 
+/// yaw, pitch, roll of R = Rz(roll)·Rx(pitch)·Ry(yaw) (`Pose::rotation`).
+pub fn angles(r: DMat3) -> (f64, f64, f64) {
+    // Row 2 of R is row 2 of Rx·Ry: (−cos p sin y, sin p, cos p cos y).
+    let m = |i: usize, j: usize| r.col(j)[i];
+    let pitch = m(2, 1).clamp(-1.0, 1.0).asin();
+    let yaw = (-m(2, 0)).atan2(m(2, 2));
+    let roll = (-m(0, 1)).atan2(m(1, 1));
+    (yaw, pitch, roll)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
