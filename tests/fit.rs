@@ -518,7 +518,7 @@ fn the_landmark_map_is_a_stationary_maximum() {
     start.scene.pose.yaw -= 0.25;
     start.scene.pose.translation[1] += 20.0;
     let cost = |p: &Parameters| -post.filter_terms(p).filter();
-    let map = facemorph::fit::landmark_map::solve(&post, &start, true, 100);
+    let map = facemorph::fit::landmark_map::solve(&post, &start, 100);
     eprintln!(
         "cost: start {:.3}, truth {:.3}, map {:.3}",
         cost(&start),

@@ -53,14 +53,15 @@ fn james_photos_have_cameras_that_reproject_the_scan_and_its_landmarks() {
 
     // The scan against itself: no error; against a copy rippled along its normals by
     // 1.5·sin(x / 15 mm), which no similarity takes up: about the ripple's mean height (0.95).
-    let scan = Scan::new(&j.scan, &j.landmarks, 30).unwrap();
-    let own = scan.error(&j.scan, &j.landmarks).unwrap();
+    let mesh = &j.scan.mesh;
+    let scan = Scan::new(mesh, &j.landmarks, 30).unwrap();
+    let own = scan.error(mesh, &j.landmarks).unwrap();
     assert!(
         own.median_mm < 1e-6 && (own.scale - 1.0).abs() < 1e-9,
         "{own:?}"
     );
-    let normals = j.scan.vertex_normals();
-    let mut rippled = j.scan.clone();
+    let normals = mesh.vertex_normals();
+    let mut rippled = mesh.clone();
     for (p, n) in rippled.positions.iter_mut().zip(&normals) {
         let h = 1.5 * (p[0] / 15.0).sin();
         for a in 0..3 {

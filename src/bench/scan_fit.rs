@@ -13,6 +13,7 @@ use crate::error::{Error, Result};
 use crate::eval::scan_error::{Scan, ScanError};
 use crate::fit::face::FitModel;
 use crate::fit::run::{self, Options};
+use crate::mesh::texture::TexturedMesh;
 use crate::mesh::TriangleMesh;
 use crate::render::camera::Camera;
 use crate::render::engine::CpuRenderer;
@@ -60,7 +61,8 @@ pub struct Case {
     pub photo: RgbImage,
     /// iBUG ids "0"–"67", photo pixels.
     pub landmarks: Vec<(String, [f64; 2])>,
-    pub scan: Arc<Scan>,
+    /// Which of the scans `cases` returns.
+    pub scan: usize,
     pub camera: Camera,
     pub yaw_deg: f64,
 }
@@ -71,17 +73,16 @@ struct Subject {
     mesh: TriangleMesh,
     colors: Vec<[f32; 3]>,
     landmarks: Vec<[f64; 3]>,
-    scan: Arc<Scan>,
+    /// Index into the scans.
+    scan: usize,
 }
 
-/// The cases: james's two photos, his renderings and one of each held-out ICT identity (when
-/// the FaceKit is given) over crops of the background.
-pub fn cases(f: &Faces, seed: u64) -> Result<Vec<Case>> {
+/// The scans and the cases: james's two photos, his renderings and one of each held-out ICT
+/// identity (when the FaceKit is given) over crops of the background.
+pub fn cases(f: &Faces, seed: u64) -> Result<(Vec<Scan>, Vec<Case>)> {
     let background = crate::fit::batch::read_photo(&f.background)?;
-    let (menpo3d, renders, ict_faces) = (f.menpo3d.as_path(), f.james_renders, f.ict_faces);
-    let facekit = f.facekit.as_deref();
-    let j = james::load(menpo3d)?;
-    let james_scan = Arc::new(Scan::new(&j.scan, &j.landmarks, NOSE_TIP)?);
+    let j = james::load(&f.menpo3d)?;
+    let mut scans = vec![Scan::new(&j.scan.mesh, &j.landmarks, NOSE_TIP)?];
     let mut out = vec![];
     for p in j.photos {
         out.push(Case {
@@ -89,21 +90,21 @@ pub fn cases(f: &Faces, seed: u64) -> Result<Vec<Case>> {
             real: true,
             photo: p.image,
             landmarks: p.landmarks,
-            scan: james_scan.clone(),
+            scan: 0,
             camera: p.camera,
             yaw_deg: p.pose.yaw.to_degrees(),
         });
     }
     let mut subjects = vec![];
-    if renders > 0 {
-        subjects.push(james_subject(menpo3d, &j.scan, &j.landmarks, james_scan)?);
+    if f.james_renders > 0 {
+        subjects.push(james_subject(&j.scan, &j.landmarks));
     }
-    if let Some(dir) = facekit.filter(|_| ict_faces > 0) {
+    if let Some(dir) = f.facekit.as_deref().filter(|_| f.ict_faces > 0) {
         let kit = ict::load(dir, ict::FACE_VERTICES)?;
         let drawn = ict::generate(
             &kit,
             &ict::GenOptions {
-                n: ict_faces,
+                n: f.ict_faces,
                 seed: ICT_SEED,
                 holes: 0,
                 noise: 0.0,
@@ -113,19 +114,23 @@ pub fn cases(f: &Faces, seed: u64) -> Result<Vec<Case>> {
         )?;
         for s in drawn {
             let landmarks: Vec<[f64; 3]> = s.landmarks.iter().map(|l| l.point).collect();
-            let scan = Arc::new(Scan::new(&s.mesh, &landmarks, NOSE_TIP)?);
+            scans.push(Scan::new(&s.mesh, &landmarks, NOSE_TIP)?);
             subjects.push(Subject {
                 name: s.name,
                 colors: vec![SKIN; s.mesh.positions.len()],
                 mesh: s.mesh,
                 landmarks,
-                scan,
+                scan: scans.len() - 1,
             });
         }
     }
     let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
     for (k, s) in subjects.iter().enumerate() {
-        let n = if k == 0 && renders > 0 { renders } else { 1 };
+        let n = if k == 0 && f.james_renders > 0 {
+            f.james_renders
+        } else {
+            1
+        };
         for r in 0..n {
             let mut case = render(s, &background, &mut rng);
             if n > 1 {
@@ -134,33 +139,27 @@ pub fn cases(f: &Faces, seed: u64) -> Result<Vec<Case>> {
             out.push(case);
         }
     }
-    Ok(out)
+    Ok((scans, out))
 }
 
 /// james coloured from his texture (the texel at each vertex).
-fn james_subject(
-    dir: &Path,
-    scan: &TriangleMesh,
-    landmarks: &[[f64; 3]],
-    error: Arc<Scan>,
-) -> Result<Subject> {
-    let t = crate::mesh::texture::TexturedMesh::read(&dir.join("james.obj"))?;
-    let mut colors = vec![SKIN; scan.positions.len()];
-    for (tri, uv) in t.uv_triangles.iter().enumerate() {
-        let (Some(uv), Some(tex)) = (uv, t.triangle_texture[tri]) else {
-            continue;
-        };
-        for (v, c) in t.mesh.triangles[tri].iter().zip(uv) {
-            colors[*v as usize] = t.textures[tex as usize].sample(t.uvs[*c as usize]);
+fn james_subject(scan: &TexturedMesh, landmarks: &[[f64; 3]]) -> Subject {
+    let mut colors = vec![SKIN; scan.mesh.positions.len()];
+    for (t, tri) in scan.mesh.triangles.iter().enumerate() {
+        for (corner, &v) in tri.iter().enumerate() {
+            let bary = std::array::from_fn(|c| if c == corner { 1.0 } else { 0.0 });
+            if let Some(c) = scan.texture_color(t as u32, bary) {
+                colors[v as usize] = c;
+            }
         }
     }
-    Ok(Subject {
+    Subject {
         name: "james".into(),
-        mesh: scan.clone(),
+        mesh: scan.mesh.clone(),
         colors,
         landmarks: landmarks.to_vec(),
-        scan: error,
-    })
+        scan: 0,
+    }
 }
 
 /// The subject under a random pose, light and lens (a field of view from a phone's to a
@@ -220,10 +219,19 @@ fn render(s: &Subject, background: &RgbImage, rng: &mut impl Rng) -> Case {
         real: false,
         photo,
         landmarks,
-        scan: s.scan.clone(),
+        scan: s.scan,
         camera: scene.camera,
         yaw_deg: scene.pose.yaw.to_degrees(),
     }
+}
+
+/// What no photo fit decides, per scan: the model's mean and its reference unfitted, and the
+/// model fitted to the scan itself.
+#[derive(Clone, Debug)]
+pub struct Baselines {
+    pub mean: ScanError,
+    pub reference: ScanError,
+    pub floor: ScanError,
 }
 
 /// One case's figures.
@@ -232,11 +240,7 @@ pub struct Row {
     pub name: String,
     pub real: bool,
     pub yaw_deg: f64,
-    /// The model's mean and its reference, unfitted.
-    pub mean: ScanError,
-    pub reference: ScanError,
-    /// The model fitted to the scan itself.
-    pub floor: ScanError,
+    pub baselines: Baselines,
     /// Landmark fit, full fit.
     pub fits: Vec<ScanError>,
     /// Mean 2-D landmark error of each fit, % of the given outer-eye-corner distance.
@@ -246,122 +250,139 @@ pub struct Row {
     pub secs: Vec<f64>,
 }
 
-/// The model's face as a mesh and its 68 landmarks, for shape and expression coefficients.
-fn face(model: &FitModel, shape: &[f64], expression: &[f64]) -> (TriangleMesh, Vec<[f64; 3]>) {
-    let mesh = model.momo.instance(shape, expression, &[]);
-    let lm = model
-        .model_landmark_vertices
-        .iter()
-        .map(|&v| mesh.positions[v as usize])
-        .collect();
-    (mesh, lm)
+/// The model's faces as the error measures them: a mesh and its landmarks in iBUG order.
+struct Measure<'a> {
+    model: &'a FitModel,
+    /// Index into the model's landmarks of iBUG id "0", "1", … "67".
+    order: Vec<usize>,
 }
 
-/// The model's own best for a scan: shape and expression fitted to the scan in 3-D (closest
-/// points, each round a least-squares solve for the coefficients under a weak prior, then the
-/// alignment again), measured as a fit is. What no photo fit can beat.
-fn floor(model: &FitModel, scan: &Scan, order: &[usize]) -> Result<ScanError> {
-    let basis = &model.full.positions;
-    let k = basis.rank();
-    let mut alpha = vec![0.0; k];
-    let pick = |v: Vec<[f64; 3]>| order.iter().map(|&i| v[i]).collect::<Vec<_>>();
-    let (ns, ne) = (model.shape_rank, model.expression_rank);
-    let face_of = |a: &[f64]| face(model, &a[..ns], &a[ns..ns + ne]);
-    for _ in 0..8 {
-        let (mesh, lm) = face_of(&alpha);
-        let (t, _) = scan.align(&mesh, &pick(lm))?;
-        let surface = crate::closest_point::SurfaceIndex::new(&mesh)?;
-        let moved: Vec<[f64; 3]> = scan
-            .points()
-            .iter()
-            .map(|p| crate::similarity::apply(&t, *p))
-            .collect();
-        let mut ata = faer::Mat::<f64>::zeros(k, k);
-        let mut atb = vec![0.0; k];
-        let mut row = vec![0.0; k];
-        for (p, hit) in moved.iter().zip(surface.closest_all(&moved)) {
-            if hit.on_boundary || hit.triangle == u32::MAX {
-                continue;
-            }
-            let tri = mesh.triangles[hit.triangle as usize];
-            for c in 0..3 {
-                let mut mean = 0.0;
-                row.iter_mut().for_each(|r| *r = 0.0);
-                for (corner, &v) in tri.iter().enumerate() {
-                    let i = 3 * v as usize + c;
-                    mean += hit.bary[corner] * basis.mean[i] as f64;
-                    for (j, r) in row.iter_mut().enumerate() {
-                        *r += hit.bary[corner] * basis.column(j)[i] as f64;
-                    }
-                }
-                let rhs = p[c] - mean;
-                for a in 0..k {
-                    atb[a] += row[a] * rhs;
-                    for b in a..k {
-                        ata[(a, b)] += row[a] * row[b];
-                    }
-                }
-            }
-        }
-        for a in 0..k {
-            // A weak prior (1 mm² of noise per coordinate): the scan decides.
-            ata[(a, a)] += 1.0;
-            for b in 0..a {
-                ata[(a, b)] = ata[(b, a)];
-            }
-        }
-        let chol = ata
-            .llt(faer::Side::Lower)
-            .map_err(|e| Error::msg(format!("the model's floor: {e:?}")))?;
-        let rhs = faer::Mat::<f64>::from_fn(k, 1, |i, _| atb[i]);
-        let x = faer::linalg::solvers::Solve::solve(&chol, &rhs);
-        alpha = (0..k).map(|i| x[(i, 0)]).collect();
+impl<'a> Measure<'a> {
+    /// An error when the model lacks one of the iBUG landmarks.
+    fn new(model: &'a FitModel) -> Result<Self> {
+        let order = (0..68)
+            .map(|i| {
+                model
+                    .momo
+                    .landmarks
+                    .iter()
+                    .position(|l| l.id == i.to_string())
+                    .ok_or_else(|| Error::msg(format!("the model has no iBUG landmark '{i}'")))
+            })
+            .collect::<Result<_>>()?;
+        Ok(Measure { model, order })
     }
-    let (mesh, lm) = face_of(&alpha);
-    scan.error(&mesh, &pick(lm))
-}
 
-/// The model's landmarks in iBUG order (ids "0"–"67"); an error when one is missing.
-fn ibug_order(model: &FitModel) -> Result<Vec<usize>> {
-    (0..68)
-        .map(|i| {
-            model
-                .momo
-                .landmarks
-                .iter()
-                .position(|l| l.id == i.to_string())
-                .ok_or_else(|| Error::msg(format!("the model has no iBUG landmark '{i}'")))
+    /// `mesh` (in the model's topology) with its iBUG landmarks.
+    fn with_landmarks(&self, mesh: TriangleMesh) -> (TriangleMesh, Vec<[f64; 3]>) {
+        let v = &self.model.model_landmark_vertices;
+        let lm = self
+            .order
+            .iter()
+            .map(|&i| mesh.positions[v[i] as usize])
+            .collect();
+        (mesh, lm)
+    }
+
+    /// The model's face for shape and expression coefficients.
+    fn face(&self, shape: &[f64], expression: &[f64]) -> (TriangleMesh, Vec<[f64; 3]>) {
+        self.with_landmarks(self.model.momo.instance(shape, expression, &[]))
+    }
+
+    fn error(&self, scan: &Scan, (mesh, lm): (TriangleMesh, Vec<[f64; 3]>)) -> Result<ScanError> {
+        scan.error(&mesh, &lm)
+    }
+
+    fn baselines(&self, scan: &Scan) -> Result<Baselines> {
+        let reference = self.with_landmarks(self.model.momo.reference.clone());
+        Ok(Baselines {
+            mean: self.error(scan, self.face(&[], &[]))?,
+            reference: self.error(scan, reference)?,
+            floor: self.floor(scan)?,
         })
-        .collect()
+    }
+
+    /// The model's own best for a scan: shape and expression fitted to the scan in 3-D
+    /// (closest points, each round a least-squares solve for the coefficients under a weak
+    /// prior, then the alignment again), measured as a fit is. What no photo fit can beat.
+    fn floor(&self, scan: &Scan) -> Result<ScanError> {
+        let model = self.model;
+        let basis = &model.full.positions;
+        let k = basis.rank();
+        let (ns, ne) = (model.shape_rank, model.expression_rank);
+        let face_of = |a: &[f64]| self.face(&a[..ns], &a[ns..ns + ne]);
+        let mut alpha = vec![0.0; k];
+        for _ in 0..8 {
+            let (mesh, lm) = face_of(&alpha);
+            let (t, _) = scan.align(&mesh, &lm)?;
+            let surface = crate::closest_point::SurfaceIndex::new(&mesh)?;
+            let moved: Vec<[f64; 3]> = scan
+                .points()
+                .iter()
+                .map(|p| crate::similarity::apply(&t, *p))
+                .collect();
+            // One row per coordinate of each scan point with its closest point inside the
+            // surface: the coefficients' columns there, and the point less the mean.
+            let hits: Vec<_> = moved
+                .iter()
+                .zip(surface.closest_all(&moved))
+                .filter(|(_, h)| !h.on_boundary && h.triangle != u32::MAX)
+                .collect();
+            let at = |i: usize, f: &dyn Fn(usize) -> f64| {
+                let (_, h) = &hits[i / 3];
+                let tri = mesh.triangles[h.triangle as usize];
+                (0..3)
+                    .map(|c| h.bary[c] * f(3 * tri[c] as usize + i % 3))
+                    .sum::<f64>()
+            };
+            let a = faer::Mat::<f64>::from_fn(3 * hits.len(), k, |i, j| {
+                at(i, &|x| basis.column(j)[x] as f64)
+            });
+            let b = faer::Mat::<f64>::from_fn(3 * hits.len(), 1, |i, _| {
+                hits[i / 3].0[i % 3] - at(i, &|x| basis.mean[x] as f64)
+            });
+            // A weak prior (1 mm² of noise per coordinate): the scan decides.
+            let mut ata = a.transpose() * &a;
+            for j in 0..k {
+                ata[(j, j)] += 1.0;
+            }
+            let chol = ata
+                .llt(faer::Side::Lower)
+                .map_err(|e| Error::msg(format!("the model's floor: {e:?}")))?;
+            let x = faer::linalg::solvers::Solve::solve(&chol, &(a.transpose() * &b));
+            alpha = (0..k).map(|i| x[(i, 0)]).collect();
+        }
+        self.error(scan, face_of(&alpha))
+    }
 }
 
 /// Fits one case: the landmark fit, then (with image steps) the full fit.
-pub fn run_case(model: &FitModel, case: &Case, o: &Options) -> Result<Row> {
-    let order = ibug_order(model)?;
-    let pick = |v: Vec<[f64; 3]>| order.iter().map(|&i| v[i]).collect::<Vec<_>>();
-    let (mean, mean_lm) = face(model, &[], &[]);
-    let reference = model.momo.reference.clone();
-    let ref_lm: Vec<[f64; 3]> = model
-        .model_landmark_vertices
-        .iter()
-        .map(|&v| reference.positions[v as usize])
-        .collect();
+fn run_case(
+    measure: &Measure,
+    case: &Case,
+    scan: &Scan,
+    baselines: &Baselines,
+    o: &Options,
+) -> Result<Row> {
     let mut row = Row {
         name: case.name.clone(),
         real: case.real,
         yaw_deg: case.yaw_deg,
-        mean: case.scan.error(&mean, &pick(mean_lm))?,
-        reference: case.scan.error(&reference, &pick(ref_lm))?,
-        floor: floor(model, &case.scan, &order)?,
+        baselines: baselines.clone(),
         fits: vec![],
         landmarks_pct: vec![],
         focal_ratio: vec![],
         secs: vec![],
     };
     let eyes = {
-        let p = |i: usize| case.landmarks[i].1;
-        let (a, b) = (p(OUTER_EYES[0]), p(OUTER_EYES[1]));
-        ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+        let p = |i: usize| {
+            let id = i.to_string();
+            case.landmarks.iter().find(|(l, _)| *l == id).map(|l| l.1)
+        };
+        match (p(OUTER_EYES[0]), p(OUTER_EYES[1])) {
+            (Some(a), Some(b)) => (a[0] - b[0]).hypot(a[1] - b[1]),
+            _ => f64::NAN,
+        }
     };
     let steps = if o.image_steps > 0 {
         vec![0, o.image_steps]
@@ -376,7 +397,7 @@ pub fn run_case(model: &FitModel, case: &Case, o: &Options) -> Result<Row> {
         };
         let t = Instant::now();
         let fit = run::fit(
-            model,
+            measure.model,
             &case.photo,
             here,
             &case.landmarks,
@@ -386,16 +407,10 @@ pub fn run_case(model: &FitModel, case: &Case, o: &Options) -> Result<Row> {
         )?;
         row.secs.push(t.elapsed().as_secs_f64());
         let p = &fit.details.parameters;
-        let (mesh, lm) = face(model, &p.shape, &p.expression);
-        row.fits.push(case.scan.error(&mesh, &pick(lm))?);
-        let d: f64 = fit
-            .fitted
-            .iter()
-            .zip(&fit.landmarks)
-            .map(|(a, (_, b, _))| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt())
-            .sum::<f64>()
-            / fit.fitted.len() as f64;
-        row.landmarks_pct.push(100.0 * d / eyes);
+        row.fits
+            .push(measure.error(scan, measure.face(&p.shape, &p.expression))?);
+        row.landmarks_pct
+            .push(100.0 * fit.details.landmark_error_px / eyes);
         row.focal_ratio
             .push(fit.details.photo_camera.focal_px() / case.camera.focal_px());
     }
@@ -419,7 +434,12 @@ pub fn report(
     settings.check()?;
     let o = settings.options(None);
     let model = crate::fit::batch::load_model(model_path, settings.fitting_vertices)?;
-    let cases = cases(faces, settings.seed)?;
+    let (scans, cases) = cases(faces, settings.seed)?;
+    let measure = Measure::new(&model)?;
+    let baselines = scans
+        .iter()
+        .map(|s| measure.baselines(s))
+        .collect::<Result<Vec<_>>>()?;
     out(format!("machine: {}", super::machine()));
     out(format!(
         "model {}: shape {} + expression {} components; {} landmark steps, {} image steps",
@@ -444,15 +464,15 @@ pub fn report(
     ));
     let mut rows = vec![];
     for case in &cases {
-        let r = run_case(&model, case, &o)?;
+        let r = run_case(&measure, case, &scans[case.scan], &baselines[case.scan], &o)?;
         let pair = |v: Vec<String>| v.join(" / ");
         out(format!(
             "{:<22} {:>6.1} {:>6.3} {:>6.3} {:>6.3} {:>14} {:>13} {:>13} {:>11}",
             format!("{}{}", r.name, if r.real { " (photo)" } else { "" }),
             r.yaw_deg,
-            r.mean.median_mm,
-            r.reference.median_mm,
-            r.floor.median_mm,
+            r.baselines.mean.median_mm,
+            r.baselines.reference.median_mm,
+            r.baselines.floor.median_mm,
             pair(
                 r.fits
                     .iter()
@@ -471,23 +491,23 @@ pub fn report(
     out(format!(
         "mean ± standard error over {} faces (mm): model mean {}, reference {}, the model fitted to the scan {}, landmark fit {}, full fit {}",
         rows.len(),
-        show(col(&|r| r.mean.median_mm)),
-        show(col(&|r| r.reference.median_mm)),
-        show(col(&|r| r.floor.median_mm)),
+        show(col(&|r| r.baselines.mean.median_mm)),
+        show(col(&|r| r.baselines.reference.median_mm)),
+        show(col(&|r| r.baselines.floor.median_mm)),
         show(col(&|r| r.fits[0].median_mm)),
         show(col(&last)),
     ));
     let count = |f: &dyn Fn(&Row) -> bool| rows.iter().filter(|r| f(r)).count();
     out(format!(
         "the fit is closer to the scan than the model mean on {} of {} faces, than the landmark fit on {}, than the reference on {}",
-        count(&|r| last(r) < r.mean.median_mm),
+        count(&|r| last(r) < r.baselines.mean.median_mm),
         rows.len(),
         count(&|r| last(r) < r.fits[0].median_mm),
-        count(&|r| last(r) < r.reference.median_mm),
+        count(&|r| last(r) < r.baselines.reference.median_mm),
     ));
     out(format!(
         "mean scan-to-mesh distance, model mean / fit: {:.3} / {:.3} mm",
-        col(&|r| r.mean.mean_mm).0,
+        col(&|r| r.baselines.mean.mean_mm).0,
         col(&|r| r.fits.last().map_or(f64::NAN, |e| e.mean_mm)).0
     ));
     Ok(())

@@ -7,7 +7,6 @@
 use super::reference::james_to_ibug;
 use crate::error::{Error, Result};
 use crate::mesh::texture::TexturedMesh;
-use crate::mesh::TriangleMesh;
 use crate::render::camera::Camera;
 use crate::render::pose::Pose;
 use image::RgbImage;
@@ -27,7 +26,8 @@ pub struct Photo {
 }
 
 pub struct James {
-    pub scan: TriangleMesh,
+    /// The scan with its texture coordinates and texture.
+    pub scan: TexturedMesh,
     /// The scan's 68 landmarks in iBUG order (mm).
     pub landmarks: Vec<[f64; 3]>,
     pub photos: Vec<Photo>,
@@ -41,9 +41,7 @@ pub fn load(dir: &Path) -> Result<James> {
         .textures
         .first()
         .ok_or_else(|| Error::file(&obj, "no texture: its material names no map_Kd image"))?;
-    let image = image::open(&texture.path)
-        .map_err(|e| Error::file(&texture.path, e))?
-        .to_rgb8();
+    let image = texture.to_image();
     let lm_path = dir.join("james.ljson");
     let raw = crate::landmarks::read(&lm_path)?;
     if raw.len() != 68 {
@@ -103,7 +101,7 @@ pub fn load(dir: &Path) -> Result<James> {
         });
     }
     Ok(James {
-        scan: textured.mesh,
+        scan: textured,
         landmarks,
         photos,
     })

@@ -52,14 +52,10 @@ fn residuals(post: &Posterior, p: &Parameters) -> Option<Vec<f64>> {
     Some(r)
 }
 
-/// `p` moved to the posterior's maximum over shape, expression (when `expression`) and pose,
-/// from `p`; at most `iterations` accepted steps.
-pub fn solve(post: &Posterior, p: &Parameters, expression: bool, iterations: usize) -> Parameters {
-    let model = post.model;
-    let (ns, ne) = (
-        model.shape_rank,
-        if expression { model.expression_rank } else { 0 },
-    );
+/// `p` moved to the posterior's maximum over shape, expression and pose, from `p`; at most
+/// `iterations` accepted steps.
+pub fn solve(post: &Posterior, p: &Parameters, iterations: usize) -> Parameters {
+    let (ns, ne) = (post.model.shape_rank, post.model.expression_rank);
     let k = ns + ne;
     let n = k + POSE;
     let mut current = p.clone();
@@ -69,18 +65,16 @@ pub fn solve(post: &Posterior, p: &Parameters, expression: bool, iterations: usi
         let Some(r0) = residuals(post, &current) else {
             break;
         };
-        // Jacobian: the coefficients' columns analytically, the pose's by central differences.
+        // Jacobian of the whitened residuals: the coefficients' columns (shape, then
+        // expression) analytically, the pose's by central differences.
         let m = r0.len();
-        let mut jac = vec![0.0; m * n];
+        let mut jac = faer::Mat::<f64>::zeros(m, n);
         let columns = post.landmark_jacobian(&current);
         for (l, landmark) in post.landmarks.iter().enumerate() {
             let (jx, jy) = (&columns[2 * l], &columns[2 * l + 1]);
             for (w, row) in landmark.noise.rows(post.sigma).iter().enumerate() {
-                let i = 2 * l + w;
                 for c in 0..k {
-                    // Shape columns first, then the expression's after the model's shape rank.
-                    let src = if c < ns { c } else { model.shape_rank + c - ns };
-                    jac[i * n + c] = row[0] * jx[src] + row[1] * jy[src];
+                    jac[(2 * l + w, c)] = row[0] * jx[c] + row[1] * jy[c];
                 }
             }
         }
@@ -98,39 +92,23 @@ pub fn solve(post: &Posterior, p: &Parameters, expression: bool, iterations: usi
                 continue;
             };
             for i in 0..m {
-                jac[i * n + k + j] = (rp[i] - rm[i]) / (2.0 * h);
+                jac[(i, k + j)] = (rp[i] - rm[i]) / (2.0 * h);
             }
         }
         // Normal equations of ½|r + Jδ|² + ½|α + δ_α|².
-        let mut jtj = faer::Mat::<f64>::zeros(n, n);
-        let mut g = vec![0.0; n];
-        for i in 0..m {
-            let row = &jac[i * n..(i + 1) * n];
-            for a in 0..n {
-                if row[a] == 0.0 {
-                    continue;
-                }
-                g[a] += row[a] * r0[i];
-                for b in a..n {
-                    jtj[(a, b)] += row[a] * row[b];
-                }
-            }
-        }
+        let r = faer::Mat::<f64>::from_fn(m, 1, |i, _| r0[i]);
+        let mut jtj = jac.transpose() * &jac;
+        let jtr = jac.transpose() * &r;
         let alpha: Vec<f64> = current
             .shape
             .iter()
-            .take(ns)
-            .chain(current.expression.iter().take(ne))
+            .chain(&current.expression)
             .copied()
             .collect();
+        let mut g: Vec<f64> = (0..n).map(|a| jtr[(a, 0)]).collect();
         for a in 0..k {
             jtj[(a, a)] += 1.0;
             g[a] += alpha[a];
-        }
-        for a in 0..n {
-            for b in 0..a {
-                jtj[(a, b)] = jtj[(b, a)];
-            }
         }
         let mut improved = false;
         for _ in 0..10 {

@@ -78,22 +78,28 @@ const CORNERS: [usize; 11] = [8, 31, 35, 36, 39, 42, 45, 48, 54, 60, 64];
 /// Each landmark's noise given their ids and photo positions: iBUG-68 ids "0"–"67" as above,
 /// with the tangent taken from the neighbours that are present; any other id is isotropic.
 pub fn ibug(ids: &[String], targets: &[[f64; 2]]) -> Vec<Noise> {
-    let (along, jaw_across) = (ALONG, JAW_ACROSS);
-    let at = |i: usize| {
-        ids.iter()
-            .position(|id| id.parse::<usize>().ok() == Some(i) && id == &i.to_string())
-            .map(|k| targets[k])
-    };
-    ids.iter()
-        .map(|id| {
-            let Some(i) = id.parse::<usize>().ok().filter(|i| id == &i.to_string()) else {
+    // iBUG number of each landmark ("7", not "07"), and where each number's landmark is.
+    let number: Vec<Option<usize>> = ids
+        .iter()
+        .map(|id| id.parse::<usize>().ok().filter(|i| *id == i.to_string()))
+        .collect();
+    let mut position = [None; 68];
+    for (k, i) in number.iter().enumerate() {
+        if let Some(slot) = i.and_then(|i| position.get_mut(i)) {
+            *slot = Some(targets[k]);
+        }
+    }
+    let at = |i: usize| position[i];
+    number
+        .iter()
+        .map(|&i| {
+            let Some(i) = i else {
                 return Noise::ISOTROPIC;
             };
             let Some((curve, closed)) = CURVES.iter().find(|(c, _)| c.contains(&i)) else {
                 return Noise::ISOTROPIC;
             };
-            let jaw = curve.contains(&0);
-            let across = if jaw { jaw_across } else { 1.0 };
+            let across = if curve.contains(&0) { JAW_ACROSS } else { 1.0 };
             if CORNERS.contains(&i) {
                 return Noise {
                     scale: [across; 2],
@@ -126,7 +132,7 @@ pub fn ibug(ids: &[String], targets: &[[f64; 2]]) -> Vec<Noise> {
             }
             Noise {
                 along: [d[0] / len, d[1] / len],
-                scale: [along.max(across), across],
+                scale: [ALONG.max(across), across],
             }
         })
         .collect()

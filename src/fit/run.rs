@@ -447,7 +447,7 @@ pub fn fit(
     // direction the landmarks leave free, as far out as a prior sample, a random face's worth of
     // shape (on `bench fit-scans`, 10 faces: 1.219 → 1.100 mm from the scans, james's photos
     // 1.47 / 1.78 → 1.14 / 1.42).
-    let lbest = super::landmark_map::solve(&post, &lchain.best, expression, LANDMARK_MAP_STEPS);
+    let lbest = super::landmark_map::solve(&post, &lchain.best, LANDMARK_MAP_STEPS);
     let mut start = lbest.clone();
     // The image term's weight tempers the colour fit alike (σ / √w): untempered, the colour
     // comes out 4× the prior's typical norm, and the chain bends the shape to match it.

@@ -67,6 +67,12 @@ impl Texture {
         (self.width, self.height)
     }
 
+    /// The texture as an image (a copy of its pixels).
+    pub fn to_image(&self) -> image::RgbImage {
+        image::RgbImage::from_raw(self.width as u32, self.height as u32, self.rgb.clone())
+            .expect("a texture holds width × height RGB pixels")
+    }
+
     fn texel(&self, x: usize, y: usize) -> [f32; 3] {
         let k = 3 * (y * self.width + x);
         [self.rgb[k], self.rgb[k + 1], self.rgb[k + 2]].map(|c| c as f32 / 255.0)
