@@ -12,7 +12,7 @@
 //! layer 1: error
 //! layer 2: vec3 stats output similarity dense view flags
 //! layer 3: gpu
-//! layer 4: mesh
+//! layer 4: mesh tflite
 //! layer 5: landmarks statismo
 //! layer 6: kernel closest_point render
 //! layer 7: gp
@@ -46,6 +46,7 @@ pub mod render;
 pub mod similarity;
 pub mod statismo;
 pub mod stats;
+pub mod tflite;
 pub mod vec3;
 pub mod view;
 
