@@ -10,11 +10,11 @@
 //!
 //! ```text
 //! layer 1: error
-//! layer 2: vec3 stats output similarity dense view flags
+//! layer 2: vec3 stats output similarity dense view flags photo
 //! layer 3: gpu
 //! layer 4: mesh tflite
 //! layer 5: landmarks statismo
-//! layer 6: kernel closest_point render
+//! layer 6: kernel closest_point render landmarker
 //! layer 7: gp
 //! layer 8: register
 //! layer 9: eval datasets model
@@ -37,10 +37,12 @@ pub mod flags;
 pub mod gp;
 pub mod gpu;
 pub mod kernel;
+pub mod landmarker;
 pub mod landmarks;
 pub mod mesh;
 pub mod model;
 pub mod output;
+pub mod photo;
 pub mod register;
 pub mod render;
 pub mod similarity;

@@ -316,6 +316,17 @@ fn pts_read_write() {
     assert_eq!(ids(&lms), ["0", "1", "2"]);
     assert_eq!(lms[1].point, [30.0, 4.0, 0.0]);
     assert_eq!(lms[2].point, [5.0, 6.0, 7.0]);
+    // As image landmarks, 300-W's 1-based pixels become continuous ones: (1, 1) is the first
+    // pixel's centre, (0.5, 0.5).
+    let img = s.path("img.pts");
+    std::fs::write(&img, "version: 1\nn_points: 2\n{\n1 1\n10.5 3\n}\n").unwrap();
+    assert_eq!(
+        landmarks::read_2d(&img).unwrap(),
+        vec![
+            ("0".to_string(), [0.5, 0.5]),
+            ("1".to_string(), [10.0, 2.5])
+        ]
+    );
 
     let flat = vec![lm("0", [0.5, 1e-7, 0.0]), lm("1", [1e20, -3.0, 0.0])];
     let p = s.path("w.pts");

@@ -68,24 +68,6 @@ pub(crate) fn background_crop(background: &RgbImage, size: u32, rng: &mut impl R
     image::imageops::resize(&crop, size, size, image::imageops::FilterType::Triangle)
 }
 
-/// An ambient light with a random direction and a little colour and second-order structure.
-pub(crate) fn random_light(rng: &mut impl Rng) -> ShLight {
-    let mut light = ShLight::ambient(rng.random_range(0.7..1.1));
-    for j in 1..4 {
-        let v = rng.random_range(-0.5..0.5);
-        light.coefficients[j] = [
-            v,
-            v * rng.random_range(0.9..1.1),
-            v * rng.random_range(0.85..1.1),
-        ];
-    }
-    for j in 4..9 {
-        let v = rng.random_range(-0.1..0.1);
-        light.coefficients[j] = [v; 3];
-    }
-    light
-}
-
 /// One face of the model over a crop of `background`, with its landmarks (noisy and true).
 pub fn synthetic(
     model: &FitModel,
@@ -107,7 +89,7 @@ pub fn synthetic(
         rng.random_range(-10.0..10.0),
         -distance,
     ];
-    scene.light = random_light(rng);
+    scene.light = ShLight::random(rng);
     let mut draw = |n: usize, s: f64| (0..n).map(|_| s * gauss(rng)).collect::<Vec<f64>>();
     let truth = Parameters {
         scene,

@@ -4,6 +4,7 @@
 pub mod correspondence;
 pub mod fit;
 pub mod ict_model;
+pub mod landmarks;
 pub mod prior;
 pub mod register;
 pub mod render;

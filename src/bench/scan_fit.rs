@@ -193,7 +193,7 @@ fn render(s: &Subject, background: &RgbImage, rng: &mut impl Rng) -> Case {
         rng.random_range(-10.0..10.0),
         -distance,
     ];
-    scene.light = super::fit::random_light(rng);
+    scene.light = crate::render::sh_light::ShLight::random(rng);
     let mut cpu = CpuRenderer::new(
         morphable,
         Arc::new(Target::new(&back)),

@@ -38,6 +38,13 @@ pub enum Args {
         #[command(flatten)]
         settings: facemorph::fit::settings::Settings,
     },
+    /// The built-in landmarker on photos with someone else's 68 points (the astronaut's dlib
+    /// points, james's scan's points projected): its 68 through a model's mapping against theirs
+    /// per group, % of the outer-eye distance, and the time per photo.
+    Landmarks {
+        #[command(flatten)]
+        setup: bench::landmarks::Setup,
+    },
     /// Known-truth correspondence (Gaussian and face prior, three target extents), then
     /// Algorithm 1's time at ~10k and full resolution with a rank-1000 face prior, GPU and CPU twin.
     Register {
@@ -116,6 +123,7 @@ pub fn run(a: Args) -> Result<()> {
             faces,
             settings,
         } => bench::fit::report(&model, &background, faces, &settings, &mut print),
+        Args::Landmarks { setup } => bench::landmarks::report(&setup, &mut print),
         Args::FitScans {
             model,
             faces,

@@ -8,6 +8,8 @@ pub mod expressions;
 pub mod fit;
 pub mod ict;
 pub mod info;
+pub mod landmark_mapping;
+pub mod landmarks;
 pub mod posterior;
 pub mod prior;
 pub mod reference;

@@ -191,13 +191,10 @@ pub fn load_model(path: &Path, fitting_vertices: usize) -> Result<FitModel> {
     FitModel::new(crate::model::file::read_momo(path)?, path, fitting_vertices)
 }
 
+/// The photo upright (EXIF orientation applied) as RGB ([`crate::photo::read`]), refused when
+/// too small to fit.
 pub fn read_photo(path: &Path) -> Result<image::RgbImage> {
-    let img = image::ImageReader::open(path)
-        .map_err(|e| Error::file(path, e))?
-        .with_guessed_format()
-        .map_err(|e| Error::file(path, e))?
-        .decode()
-        .map_err(|e| Error::file(path, format!("not a readable image: {e}")))?;
+    let img = crate::photo::read(path)?;
     if img.width() < 16 || img.height() < 16 {
         return Err(Error::file(
             path,
@@ -208,7 +205,7 @@ pub fn read_photo(path: &Path) -> Result<image::RgbImage> {
             ),
         ));
     }
-    Ok(img.to_rgb8())
+    Ok(img)
 }
 
 /// Fits one job into its folder (written under a temporary name, then renamed into place).

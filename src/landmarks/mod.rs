@@ -88,9 +88,16 @@ pub fn read_3d(path: &Path) -> Result<Vec<Landmark>> {
     Ok(lms.into_iter().map(|(l, _)| l).collect())
 }
 
-/// Image landmarks (x right, y down, in pixels): a file of 3-D points is refused, as is any
-/// landmark with a third coordinate.
+/// Image landmarks (x right, y down) in continuous pixels: the photo spans [0, w] × [0, h] and
+/// its first pixel's centre is (0.5, 0.5). A `.pts` file is in 300-W's and menpo's 1-based pixels
+/// (the first centre is (1, 1)), so its points move by −0.5. A file of 3-D points is refused, as
+/// is any landmark with a third coordinate.
 pub fn read_2d(path: &Path) -> Result<Vec<(String, [f64; 2])>> {
+    let shift = if format_of(path)? == Format::Pts {
+        PTS_OFFSET
+    } else {
+        0.0
+    };
     let lms = read_with_dims(path)?;
     if let Some((l, dim)) = lms.iter().find(|(_, d)| *d != 2) {
         return Err(Error::file(
@@ -103,9 +110,12 @@ pub fn read_2d(path: &Path) -> Result<Vec<(String, [f64; 2])>> {
     }
     Ok(lms
         .into_iter()
-        .map(|(l, _)| (l.id, [l.point[0], l.point[1]]))
+        .map(|(l, _)| (l.id, [l.point[0] - shift, l.point[1] - shift]))
         .collect())
 }
+
+/// A `.pts` file's coordinate minus the continuous pixel coordinate of the same point.
+pub const PTS_OFFSET: f64 = 0.5;
 
 /// The landmarks and how many coordinates the file gave each.
 fn read_with_dims(path: &Path) -> Result<Vec<(Landmark, usize)>> {

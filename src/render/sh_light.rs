@@ -99,6 +99,25 @@ impl ShLight {
         ShLight { coefficients }
     }
 
+    /// An ambient light with a random direction and a little colour and second-order structure:
+    /// the lights of the synthetic photos (`bench fit`, `bench fit-scans`, the landmark mapping).
+    pub fn random(rng: &mut impl rand::Rng) -> Self {
+        let mut light = ShLight::ambient(rng.random_range(0.7..1.1));
+        for j in 1..4 {
+            let v = rng.random_range(-0.5..0.5);
+            light.coefficients[j] = [
+                v,
+                v * rng.random_range(0.9..1.1),
+                v * rng.random_range(0.85..1.1),
+            ];
+        }
+        for j in 4..9 {
+            let v = rng.random_range(-0.1..0.1);
+            light.coefficients[j] = [v; 3];
+        }
+        light
+    }
+
     /// What a white Lambertian surface with unit normal `n` reflects (RGB).
     pub fn shading(&self, n: [f64; 3]) -> [f64; 3] {
         let k = lambert_basis(n);
