@@ -52,6 +52,10 @@ pub struct Faces {
     /// Renderings of james (0–100).
     #[arg(long, default_value_t = 2, value_parser = crate::flags::count(0, 100))]
     pub james_renders: usize,
+    /// Fit from the built-in landmarker's 68 points through this model mapping
+    /// (`facemorph landmark-mapping`) instead of the scan's landmarks projected.
+    #[arg(long)]
+    pub detected: Option<PathBuf>,
 }
 
 pub struct Case {
@@ -139,7 +143,26 @@ pub fn cases(f: &Faces, seed: u64) -> Result<(Vec<Scan>, Vec<Case>)> {
             out.push(case);
         }
     }
+    if let Some(path) = &f.detected {
+        detect(&mut out, path)?;
+    }
     Ok((scans, out))
+}
+
+/// Each case's landmarks from the landmarker through the mapping at `path`; a case whose face it
+/// misses is an error naming the case (a benchmark that dropped it would flatter the detector).
+fn detect(cases: &mut [Case], path: &Path) -> Result<()> {
+    use crate::landmarker::{mapping::Mapping, pipeline};
+    let mapping = Mapping::read(path)?;
+    let nets = pipeline::Nets::load(&pipeline::default_dir())?;
+    for c in cases {
+        let faces = nets.faces(&c.photo)?;
+        let face = faces.first().ok_or_else(|| {
+            crate::error::Error::msg(format!("{}: the landmarker found no face", c.name))
+        })?;
+        c.landmarks = mapping.ibug(&face.points);
+    }
+    Ok(())
 }
 
 /// james coloured from his texture (the texel at each vertex).
