@@ -6,7 +6,8 @@
 //! its texture, their cameras recovered from the scan, its landmarks projected), and renderings of
 //! scans under a random pose (yaw ±45°), light and lens, over crops of a background photo — james
 //! in his texture's colours, and ICT FaceKit identities drawn with another seed than any model
-//! of `scripts/build-model` saw, in a plain skin colour.
+//! of `scripts/build-model` saw, in a plain skin colour with brows, eyes and lips painted at
+//! their landmarks (`landmarks::paint`: a face detector must read them as faces).
 
 use crate::datasets::{ict, james};
 use crate::error::{Error, Result};
@@ -119,9 +120,12 @@ pub fn cases(f: &Faces, seed: u64) -> Result<(Vec<Scan>, Vec<Case>)> {
         for s in drawn {
             let landmarks: Vec<[f64; 3]> = s.landmarks.iter().map(|l| l.point).collect();
             scans.push(Scan::new(&s.mesh, &landmarks, NOSE_TIP)?);
+            let paint = crate::landmarks::paint::features(&s.mesh.positions, &|i| {
+                landmarks.get(i).copied()
+            });
             subjects.push(Subject {
                 name: s.name,
-                colors: vec![SKIN; s.mesh.positions.len()],
+                colors: paint.iter().map(|c| c.unwrap_or(SKIN)).collect(),
                 mesh: s.mesh,
                 landmarks,
                 scan: scans.len() - 1,

@@ -221,10 +221,11 @@ pub fn write_file(
     Ok(report)
 }
 
-/// Brows, lips and eyes painted on the model's colour at its own iBUG landmarks. The renderings
-/// are otherwise textureless, and the net then guesses the brows from the brow ridge alone: without
-/// paint, its brow points landed ~12 mm below the model's brow landmarks, and the mapped brows of
-/// real photos (the astronaut, james) came out 13–15 % of the eye distance too high.
+/// Brows, lips and eyes painted on the model's colour at its own iBUG landmarks
+/// ([`crate::landmarks::paint`]). The renderings are otherwise textureless, and the net then
+/// guesses the brows from the brow ridge alone: without paint it found the face in 113 of 200
+/// renderings, its brow points landed ~12 mm below the model's brow landmarks, and the mapped brows
+/// of real photos (the astronaut, james) came out 13–15 % of the eye distance too high.
 fn painted(model: &FitModel) -> Arc<crate::render::morphable::Morphable> {
     use crate::render::morphable::{Basis, Morphable};
     let full = &model.full;
@@ -237,38 +238,13 @@ fn painted(model: &FitModel) -> Arc<crate::render::morphable::Morphable> {
             .position(|l| l.id == id.to_string())?;
         Some(reference[model.model_landmark_vertices[k] as usize])
     };
-    let chain =
-        |ids: std::ops::RangeInclusive<usize>| -> Vec<[f64; 3]> { ids.filter_map(at).collect() };
-    let brows = [chain(17..=21), chain(22..=26)];
-    let lips_outer = chain(48..=59);
-    let lips_inner = chain(60..=67);
-    let eyes = [chain(36..=41), chain(42..=47)];
     let mut mean = full.colors.mean.clone();
-    for (v, p) in reference.iter().enumerate() {
-        let paint: Option<[f32; 3]> = if brows
-            .iter()
-            .any(|b| near_polyline(*p, b, BROW_HALF_WIDTH_MM))
-        {
-            Some([0.22, 0.15, 0.1])
-        } else if eyes.iter().any(|e| inside_xy(*p, e)) {
-            let c = eyes
-                .iter()
-                .find(|e| inside_xy(*p, e))
-                .map(|e| centroid(e))
-                .unwrap_or(*p);
-            let r = ((p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2)).sqrt();
-            Some(if r < IRIS_RADIUS_MM {
-                [0.15, 0.1, 0.08]
-            } else {
-                [0.85, 0.82, 0.8]
-            })
-        } else if inside_xy(*p, &lips_outer) && !inside_xy(*p, &lips_inner) {
-            Some([0.62, 0.33, 0.33])
-        } else {
-            None
-        };
-        if let Some(c) = paint {
-            mean[3 * v..3 * v + 3].copy_from_slice(&c);
+    for (v, c) in crate::landmarks::paint::features(reference, &at)
+        .iter()
+        .enumerate()
+    {
+        if let Some(c) = c {
+            mean[3 * v..3 * v + 3].copy_from_slice(c);
         }
     }
     Arc::new(Morphable {
@@ -276,47 +252,6 @@ fn painted(model: &FitModel) -> Arc<crate::render::morphable::Morphable> {
         positions: full.positions.clone(),
         colors: Basis::new(mean, full.colors.columns.clone()),
     })
-}
-
-/// Half the painted brows' height (mm): brows are about 10 mm tall.
-const BROW_HALF_WIDTH_MM: f64 = 5.0;
-const IRIS_RADIUS_MM: f64 = 5.5;
-
-fn centroid(p: &[[f64; 3]]) -> [f64; 3] {
-    let n = p.len().max(1) as f64;
-    [0, 1, 2].map(|a| p.iter().map(|q| q[a]).sum::<f64>() / n)
-}
-
-/// Within `r` of the polyline, in the frontal (x, y) plane.
-fn near_polyline(p: [f64; 3], line: &[[f64; 3]], r: f64) -> bool {
-    line.windows(2).any(|w| {
-        let (a, b) = (w[0], w[1]);
-        let d = [b[0] - a[0], b[1] - a[1]];
-        let len2 = (d[0] * d[0] + d[1] * d[1]).max(1e-12);
-        let t = (((p[0] - a[0]) * d[0] + (p[1] - a[1]) * d[1]) / len2).clamp(0.0, 1.0);
-        let q = [a[0] + t * d[0], a[1] + t * d[1]];
-        (p[0] - q[0]).hypot(p[1] - q[1]) <= r
-    })
-}
-
-/// Inside the polygon's outline in the frontal (x, y) plane (even–odd rule); only points in front
-/// of its mean depth minus 15 mm, so the back of the head is not painted.
-fn inside_xy(p: [f64; 3], poly: &[[f64; 3]]) -> bool {
-    if poly.len() < 3 || p[2] < centroid(poly)[2] - 15.0 {
-        return false;
-    }
-    let mut inside = false;
-    let mut j = poly.len() - 1;
-    for i in 0..poly.len() {
-        let (a, b) = (poly[i], poly[j]);
-        if (a[1] > p[1]) != (b[1] > p[1])
-            && p[0] < (b[0] - a[0]) * (p[1] - a[1]) / (b[1] - a[1]) + a[0]
-        {
-            inside = !inside;
-        }
-        j = i;
-    }
-    inside
 }
 
 /// One detected rendering: the 468 points and the model's iBUG landmarks projected (None: behind

@@ -9,6 +9,7 @@
 mod csv;
 pub mod ids;
 mod ljson;
+pub mod paint;
 mod pts;
 mod scalismo_json;
 pub mod size;
