@@ -31,13 +31,14 @@
 //! have the sizes and SHA-256 recorded. A photo that cannot be read keeps its earlier files.
 
 use super::mapping::Mapping;
+use super::picture::picture;
 use super::pipeline::{self, Face, Nets};
+use super::record::{sum_bytes, sum_file, COORDINATES};
+pub use super::record::{DetectionRecord, IbugPoint, Input, Record, RectRecord, Sum};
 use crate::error::{Error, Result};
 use crate::landmarks::PTS_OFFSET;
 use crate::output::{self, name};
-use image::{Rgb, RgbImage};
-use serde::{Deserialize, Serialize};
-use sha2::{Digest, Sha256};
+use image::RgbImage;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -182,103 +183,6 @@ fn job_name(photo: &Path, output: &Path) -> String {
     }
     name
 }
-
-/// A file by its size and SHA-256.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Sum {
-    pub bytes: u64,
-    pub sha256: String,
-}
-
-fn sum_bytes(data: &[u8]) -> Sum {
-    Sum {
-        bytes: data.len() as u64,
-        sha256: Sha256::digest(data)
-            .iter()
-            .map(|b| format!("{b:02x}"))
-            .collect(),
-    }
-}
-
-fn sum_file(path: &Path) -> Result<Sum> {
-    let data = std::fs::read(path).map_err(|e| Error::file(path, e))?;
-    Ok(sum_bytes(&data))
-}
-
-/// An input file by name and SHA-256.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Input {
-    pub file: String,
-    pub sha256: String,
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct DetectionRecord {
-    /// The detector's score (a sigmoid, in (0, 1)).
-    pub score: f32,
-    /// [xmin, ymin, xmax, ymax].
-    #[serde(rename = "box")]
-    pub bbox: [f32; 4],
-    /// Right eye, left eye, nose tip, mouth centre, right ear tragion, left ear tragion.
-    pub keypoints: [[f32; 2]; 6],
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RectRecord {
-    pub centre: [f32; 2],
-    pub size: [f32; 2],
-    /// Clockwise on screen, radians.
-    pub rotation: f32,
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct IbugPoint {
-    pub id: String,
-    /// Continuous photo pixels, like `points` (the `.pts` file adds 0.5).
-    pub point: [f64; 2],
-}
-
-/// `STEM.json`: one face of one photo.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Record {
-    pub kind: String,
-    pub facemorph: String,
-    /// False while a run writes this face's files (a record left so was cut short).
-    pub complete: bool,
-    /// The stem the outputs are named by.
-    pub name: String,
-    /// The photo as given.
-    pub photo: String,
-    /// Width and height after the EXIF orientation.
-    pub photo_size: [u32; 2],
-    /// The EXIF orientation that was applied.
-    pub exif_orientation: String,
-    pub coordinates: String,
-    /// This face's rank (1 = largest box), and how many faces this photo's outputs hold.
-    pub face: usize,
-    pub faces: usize,
-    /// How many faces the landmarker found in the photo.
-    pub faces_found: usize,
-    pub detection: DetectionRecord,
-    /// The face-mesh net's face presence (sigmoid) on its last pass.
-    pub presence: f32,
-    /// The crop the points came from.
-    pub rect: RectRecord,
-    /// 468 × [x, y, z]: z is relative depth, scaled like x.
-    pub points: Vec<[f32; 3]>,
-    /// The 68 iBUG landmarks, with `--mapping`.
-    pub ibug: Option<Vec<IbugPoint>>,
-    pub nets: Vec<Input>,
-    pub mapping: Option<Input>,
-    /// What shapes this output, for `--resume`: inputs by SHA-256 and the settings.
-    pub recipe: BTreeMap<String, String>,
-    /// The other files of this face, by size and SHA-256.
-    pub files: BTreeMap<String, Sum>,
-}
-
-const COORDINATES: &str = "photo pixels, continuous: pixel (i, j) covers [i, i+1] x [j, j+1], \
-     so the first pixel's centre is (0.5, 0.5); y down. The .pts file is 1-based (300-W): \
-     x + 0.5, y + 0.5";
 
 /// Everything a batch reads once: the networks, the mapping, and what they contribute to every
 /// photo's recipe.
@@ -492,69 +396,6 @@ fn pts_text(ibug: &[(String, [f64; 2])]) -> std::result::Result<String, String> 
     }
     s.push_str("}\n");
     Ok(s)
-}
-
-fn put(img: &mut RgbImage, x: i64, y: i64, c: [u8; 3]) {
-    if x >= 0 && y >= 0 && x < img.width() as i64 && y < img.height() as i64 {
-        img.put_pixel(x as u32, y as u32, Rgb(c));
-    }
-}
-
-/// The pixel under a continuous photo point.
-fn pixel(p: [f64; 2]) -> (i64, i64) {
-    let clamp = |v: f64| v.floor().clamp(-1e9, 1e9) as i64;
-    (clamp(p[0]), clamp(p[1]))
-}
-
-/// The photo with the face's box (yellow), its 468 points (green dots) and the 68 (red crosses),
-/// as PNG bytes. Marks scale with the photo.
-fn picture(
-    photo: &RgbImage,
-    face: &Face,
-    ibug: Option<&[(String, [f64; 2])]>,
-) -> image::ImageResult<Vec<u8>> {
-    let mut img = photo.clone();
-    let (w, h) = (img.width() as i64, img.height() as i64);
-    let s = (w.max(h) / 400).max(1);
-    let b = &face.detection.bbox;
-    let (x0, y0) = pixel([b.xmin as f64, b.ymin as f64]);
-    let (x1, y1) = pixel([b.xmax as f64, b.ymax as f64]);
-    let yellow = [255, 220, 0];
-    for t in 0..s {
-        for x in x0.max(-1)..=x1.min(w) {
-            put(&mut img, x, y0 + t, yellow);
-            put(&mut img, x, y1 - t, yellow);
-        }
-        for y in y0.max(-1)..=y1.min(h) {
-            put(&mut img, x0 + t, y, yellow);
-            put(&mut img, x1 - t, y, yellow);
-        }
-    }
-    let dot = s / 2;
-    for p in &face.points {
-        let (cx, cy) = pixel([p[0] as f64, p[1] as f64]);
-        for dy in -dot..=dot {
-            for dx in -dot..=dot {
-                put(&mut img, cx + dx, cy + dy, [0, 230, 0]);
-            }
-        }
-    }
-    let r = 2 * s + 1;
-    for (_, p) in ibug.unwrap_or_default() {
-        let (cx, cy) = pixel(*p);
-        for d in -r..=r {
-            for t in 0..s {
-                put(&mut img, cx + d, cy + t, [230, 0, 0]);
-                put(&mut img, cx + t, cy + d, [230, 0, 0]);
-            }
-        }
-    }
-    let mut bytes = vec![];
-    image::DynamicImage::ImageRgb8(img).write_to(
-        &mut std::io::Cursor::new(&mut bytes),
-        image::ImageFormat::Png,
-    )?;
-    Ok(bytes)
 }
 
 /// The JSON file of face `k` (1-based) of a photo's outputs.

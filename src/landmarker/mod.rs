@@ -75,7 +75,9 @@ pub mod anchors;
 pub mod batch;
 pub mod detection;
 pub mod mapping;
+mod picture;
 pub mod pipeline;
+pub mod record;
 pub mod roi;
 pub mod warp;
 
