@@ -103,6 +103,19 @@ pub fn shard(s: &str) -> Result<(usize, usize), String> {
     Ok((i, n))
 }
 
+/// The jobs of shard `i/n` (`--shard`, checked by [`shard`]): every n-th from the i-th; all of
+/// them without a shard.
+pub fn take_shard<T>(jobs: Vec<T>, s: Option<&str>) -> crate::Result<Vec<T>> {
+    let Some(s) = s else { return Ok(jobs) };
+    let (i, n) = shard(s).map_err(|e| crate::Error::usage(format!("--shard {e}")))?;
+    Ok(jobs
+        .into_iter()
+        .enumerate()
+        .filter(|(k, _)| k % n == i)
+        .map(|(_, j)| j)
+        .collect())
+}
+
 /// [`shard`], kept as the text given (for option structs that parse it again later).
 pub fn shard_text(s: &str) -> Result<String, String> {
     shard(s).map(|_| s.to_string())

@@ -17,31 +17,6 @@ use std::process::{Command, Output};
 use std::sync::Arc;
 
 const SCRIPT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/exr_layers.py");
-const VENV_PYTHON: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/target/pyvenv/bin/python");
-
-/// A python with OpenEXR and numpy: $FACEMORPH_PYTHON, else scripts/install-deps' venv (Debian 12
-/// packages no OpenEXR bindings, so the system python does not qualify).
-fn python() -> PathBuf {
-    let mut candidates: Vec<PathBuf> = std::env::var_os("FACEMORPH_PYTHON")
-        .map(PathBuf::from)
-        .into_iter()
-        .collect();
-    candidates.push(PathBuf::from(VENV_PYTHON));
-    candidates
-        .into_iter()
-        .find(|p| {
-            Command::new(p)
-                .args(["-c", "import OpenEXR, numpy"])
-                .output()
-                .is_ok_and(|o| o.status.success())
-        })
-        .unwrap_or_else(|| {
-            panic!(
-                "this test needs {VENV_PYTHON} with OpenEXR and numpy: run scripts/install-deps \
-                 (it creates that venv); set FACEMORPH_PYTHON to use another interpreter"
-            )
-        })
-}
 
 fn text(o: &Output) -> String {
     format!(
@@ -54,7 +29,7 @@ fn text(o: &Output) -> String {
 fn check(exr: &Path, expected: &Value) -> Output {
     let json = exr.with_extension("expected.json");
     std::fs::write(&json, serde_json::to_string_pretty(expected).unwrap()).unwrap();
-    Command::new(python())
+    Command::new(common::venv_python("OpenEXR, numpy"))
         .arg(SCRIPT)
         .arg(exr)
         .arg(&json)

@@ -25,32 +25,7 @@ use std::process::Command;
 use std::time::Instant;
 
 const SCRIPT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/tflite_oracle.py");
-const VENV_PYTHON: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/target/pyvenv/bin/python");
 const MODELS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/data/mediapipe");
-
-/// A python with tflite_runtime and numpy: $FACEMORPH_PYTHON, else scripts/install-deps' venv.
-fn python() -> PathBuf {
-    let mut candidates: Vec<PathBuf> = std::env::var_os("FACEMORPH_PYTHON")
-        .map(PathBuf::from)
-        .into_iter()
-        .collect();
-    candidates.push(PathBuf::from(VENV_PYTHON));
-    candidates
-        .into_iter()
-        .find(|p| {
-            Command::new(p)
-                .args(["-c", "import tflite_runtime.interpreter, numpy"])
-                .output()
-                .is_ok_and(|o| o.status.success())
-        })
-        .unwrap_or_else(|| {
-            panic!(
-                "this test needs {VENV_PYTHON} with tflite_runtime and numpy: run \
-                 scripts/install-deps (it creates that venv); set FACEMORPH_PYTHON to use another \
-                 interpreter"
-            )
-        })
-}
 
 fn model_path(name: &str) -> PathBuf {
     let p = Path::new(MODELS).join(name);
@@ -122,7 +97,7 @@ fn oracle(model: &Path, kernels: &str, input: &Tensor) -> (String, Vec<(String, 
     });
     let spec_path = dir.path().join("spec.json");
     std::fs::write(&spec_path, spec.to_string()).unwrap();
-    let o = Command::new(python())
+    let o = Command::new(common::venv_python("tflite_runtime.interpreter, numpy"))
         .arg(SCRIPT)
         .arg(&spec_path)
         .output()

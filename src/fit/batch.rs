@@ -125,16 +125,7 @@ pub fn jobs(b: &Batch) -> Result<Vec<Job>> {
             "no photos (.png, .jpg) with landmarks found",
         ));
     }
-    if let Some(s) = &b.shard {
-        let (i, n) = crate::register::batch::parse_shard(s)?;
-        out = out
-            .into_iter()
-            .enumerate()
-            .filter(|(k, _)| k % n == i)
-            .map(|(_, j)| j)
-            .collect();
-    }
-    Ok(out)
+    crate::flags::take_shard(out, b.shard.as_deref())
 }
 
 /// Whether `dir` holds a complete fit made by `recipe`: its marker's recipe and file sums match

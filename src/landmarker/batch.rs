@@ -115,7 +115,7 @@ pub fn jobs(b: &Batch) -> Result<Vec<Job>> {
         })
         .collect();
     entries.sort();
-    let mut out: Vec<Job> = entries
+    let out: Vec<Job> = entries
         .into_iter()
         .map(|photo| Job {
             name: job_name(&photo, &b.output),
@@ -152,16 +152,7 @@ pub fn jobs(b: &Batch) -> Result<Vec<Job>> {
             }
         }
     }
-    if let Some(s) = &b.shard {
-        let (i, n) = crate::flags::shard(s).map_err(|e| Error::usage(format!("--shard {e}")))?;
-        out = out
-            .into_iter()
-            .enumerate()
-            .filter(|(k, _)| k % n == i)
-            .map(|(_, j)| j)
-            .collect();
-    }
-    Ok(out)
+    crate::flags::take_shard(out, b.shard.as_deref())
 }
 
 /// The stem `photo`'s outputs are named by (mapped when it is no plain name, or when its JSON

@@ -135,30 +135,15 @@ impl Mapping {
     }
 }
 
-/// Gaussian elimination with partial pivoting; None when singular.
-pub fn solve(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
+/// The solution of the small dense system a·x = b (LU with partial pivoting); None when it is
+/// singular (a non-finite solution).
+pub fn solve(a: Vec<Vec<f64>>, b: Vec<f64>) -> Option<Vec<f64>> {
     let n = b.len();
-    for col in 0..n {
-        let p = (col..n).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
-        if a[p][col].abs() < 1e-12 {
-            return None;
-        }
-        a.swap(col, p);
-        b.swap(col, p);
-        for r in col + 1..n {
-            let f = a[r][col] / a[col][col];
-            for c in col..n {
-                a[r][c] -= f * a[col][c];
-            }
-            b[r] -= f * b[col];
-        }
-    }
-    let mut x = vec![0.0; n];
-    for r in (0..n).rev() {
-        let s: f64 = (r + 1..n).map(|c| a[r][c] * x[c]).sum();
-        x[r] = (b[r] - s) / a[r][r];
-    }
-    Some(x)
+    let m = faer::Mat::<f64>::from_fn(n, n, |i, j| a[i][j]);
+    let rhs = faer::Mat::<f64>::from_fn(n, 1, |i, _| b[i]);
+    let x = faer::linalg::solvers::Solve::solve(&m.partial_piv_lu(), &rhs);
+    let out: Vec<f64> = (0..n).map(|i| x[(i, 0)]).collect();
+    out.iter().all(|v| v.is_finite()).then_some(out)
 }
 
 #[cfg(test)]

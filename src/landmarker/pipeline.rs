@@ -28,6 +28,11 @@ pub struct Nets {
     detector: Model,
     mesh: Model,
     anchors: Vec<anchors::Anchor>,
+    /// Output indices: the detector's boxes and logits, the mesh net's points and presence.
+    boxes: usize,
+    logits: usize,
+    points: usize,
+    presence: usize,
 }
 
 /// One face: the detector's box and keypoints, the crop the points came from, and the points.
@@ -57,30 +62,16 @@ impl Nets {
             }
             Model::read(&path)
         };
-        let nets = Nets {
-            detector: read(DETECTOR_FILE)?,
-            mesh: read(MESH_FILE)?,
+        let (detector, mesh) = (read(DETECTOR_FILE)?, read(MESH_FILE)?);
+        Ok(Nets {
+            boxes: output(&detector, detection::NUM_BOXES * detection::NUM_COORDS)?,
+            logits: output(&detector, detection::NUM_BOXES)?,
+            points: output(&mesh, 3 * NUM_LANDMARKS)?,
+            presence: output(&mesh, 1)?,
+            detector,
+            mesh,
             anchors: anchors::short_range_anchors(),
-        };
-        nets.output(&nets.detector, detection::NUM_BOXES * detection::NUM_COORDS)?;
-        nets.output(&nets.detector, detection::NUM_BOXES)?;
-        nets.output(&nets.mesh, 3 * NUM_LANDMARKS)?;
-        nets.output(&nets.mesh, 1)?;
-        Ok(nets)
-    }
-
-    /// The index of `m`'s output with `len` values (the files name them differently across
-    /// MediaPipe's releases; their sizes are what the pipeline relies on).
-    fn output(&self, m: &Model, len: usize) -> Result<usize> {
-        m.outputs()
-            .iter()
-            .position(|p| p.shape.iter().product::<usize>() == len)
-            .ok_or_else(|| {
-                Error::file(
-                    m.path(),
-                    format!("has no output of {len} values: not the MediaPipe network expected"),
-                )
-            })
+        })
     }
 
     fn run(&self, m: &Model, data: Vec<f32>) -> Result<Vec<Tensor>> {
@@ -92,9 +83,7 @@ impl Nets {
     pub fn detections(&self, photo: &RgbImage) -> Result<Vec<Detection>> {
         let (input, back) = warp::letterbox(photo)?;
         let out = self.run(&self.detector, input)?;
-        let boxes =
-            &out[self.output(&self.detector, detection::NUM_BOXES * detection::NUM_COORDS)?];
-        let logits = &out[self.output(&self.detector, detection::NUM_BOXES)?];
+        let (boxes, logits) = (&out[self.boxes], &out[self.logits]);
         let found = detection::decode(&boxes.data, &logits.data, &self.anchors, MIN_SCORE_THRESH)?;
         Ok(detection::weighted_nms(&found, MIN_SUPPRESSION_THRESHOLD)
             .iter()
@@ -106,9 +95,8 @@ impl Nets {
     pub fn mesh_pass(&self, photo: &RgbImage, rect: &Rect) -> Result<(Vec<[f32; 3]>, f32)> {
         let (input, back) = warp::crop(photo, rect)?;
         let out = self.run(&self.mesh, input)?;
-        let points =
-            back.landmarks_to_photo(&out[self.output(&self.mesh, 3 * NUM_LANDMARKS)?].data)?;
-        let presence = super::face_presence(out[self.output(&self.mesh, 1)?].data[0]);
+        let points = back.landmarks_to_photo(&out[self.points].data)?;
+        let presence = super::face_presence(out[self.presence].data[0]);
         Ok((points, presence))
     }
 
@@ -144,4 +132,18 @@ impl Nets {
         faces.sort_by(|a, b| b.detection.bbox.area().total_cmp(&a.detection.bbox.area()));
         Ok(faces)
     }
+}
+
+/// The index of `m`'s output with `len` values (the files name them differently across
+/// MediaPipe's releases; their sizes are what the pipeline relies on).
+fn output(m: &Model, len: usize) -> Result<usize> {
+    m.outputs()
+        .iter()
+        .position(|p| p.shape.iter().product::<usize>() == len)
+        .ok_or_else(|| {
+            Error::file(
+                m.path(),
+                format!("has no output of {len} values: not the MediaPipe network expected"),
+            )
+        })
 }

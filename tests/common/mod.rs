@@ -319,3 +319,33 @@ pub fn dome_momo(
         info: Default::default(),
     }
 }
+
+/// A python that imports `modules` (e.g. "OpenEXR, numpy"): $FACEMORPH_PYTHON, else the venv
+/// scripts/install-deps makes at target/pyvenv (Debian 12 packages neither OpenEXR's bindings nor
+/// tflite_runtime, so the system python does not qualify). Panics naming the fix without one.
+pub fn venv_python(modules: &str) -> PathBuf {
+    let venv = PathBuf::from(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/target/pyvenv/bin/python"
+    ));
+    let mut candidates: Vec<PathBuf> = std::env::var_os("FACEMORPH_PYTHON")
+        .map(PathBuf::from)
+        .into_iter()
+        .collect();
+    candidates.push(venv.clone());
+    candidates
+        .into_iter()
+        .find(|p| {
+            std::process::Command::new(p)
+                .args(["-c", &format!("import {modules}")])
+                .output()
+                .is_ok_and(|o| o.status.success())
+        })
+        .unwrap_or_else(|| {
+            panic!(
+                "this test needs {} with {modules}: run scripts/install-deps (it creates that \
+                 venv); set FACEMORPH_PYTHON to use another interpreter",
+                venv.display()
+            )
+        })
+}
