@@ -12,7 +12,7 @@ use facemorph::render::scene::Scene;
 use facemorph::render::sh_light::ShLight;
 use image::{Rgb, RgbImage};
 use serde_json::{json, Map, Value};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 use std::sync::Arc;
 
