@@ -209,6 +209,30 @@ pub fn run(
     Ok((c, gp.rank() + 1))
 }
 
+/// `bench ict-model`: [`run`], written to `output`, its table printed.
+#[allow(clippy::too_many_arguments)]
+pub fn report(
+    facekit: &Path,
+    face_vertices: usize,
+    model: &Path,
+    target: &Path,
+    registration: &Path,
+    k: usize,
+    output: &Path,
+    print: &mut dyn FnMut(String),
+) -> Result<()> {
+    let (c, training) = run(facekit, face_vertices, model, target, registration, k)?;
+    c.write(output)?;
+    for l in c.lines(training, k) {
+        print(l);
+    }
+    print(format!(
+        "ict-model: wrote {}/ict-model.{{json,png}}",
+        output.display()
+    ));
+    Ok(())
+}
+
 impl Comparison {
     /// `dir/ict-model.json` and `dir/ict-model.png`.
     pub fn write(&self, dir: &Path) -> Result<()> {

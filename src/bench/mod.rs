@@ -162,3 +162,16 @@ fn number<T: std::str::FromStr>(f: &[String], i: usize) -> crate::Result<T> {
         .and_then(|v| v.parse().ok())
         .ok_or_else(|| crate::Error::msg(format!("bench child: bad field {i} in {f:?}")))
 }
+
+/// `bench closest-point`: the machine, then `closest_point::bench::queries`' figures.
+pub fn closest_point(
+    n: usize,
+    shared_data: Option<&std::path::Path>,
+    print: &mut dyn FnMut(String),
+) -> crate::Result<()> {
+    print(format!("machine: {}", machine()));
+    for f in crate::closest_point::bench::queries(n, shared_data)? {
+        print(f.to_string());
+    }
+    Ok(())
+}

@@ -137,25 +137,16 @@ pub fn run(a: Args) -> Result<()> {
             registration,
             components,
             output,
-        } => {
-            let (c, training) = bench::ict_model::run(
-                &facekit,
-                face_vertices,
-                &model,
-                &target,
-                &registration,
-                components,
-            )?;
-            c.write(&output)?;
-            for l in c.lines(training, components) {
-                println!("{l}");
-            }
-            println!(
-                "ict-model: wrote {}/ict-model.{{json,png}}",
-                output.display()
-            );
-            Ok(())
-        }
+        } => bench::ict_model::report(
+            &facekit,
+            face_vertices,
+            &model,
+            &target,
+            &registration,
+            components,
+            &output,
+            &mut print,
+        ),
         Args::Prior {
             setup,
             one: Some(size),
@@ -193,13 +184,7 @@ pub fn run(a: Args) -> Result<()> {
             };
             bench::render::report(&setup, &mut print)
         }
-        Args::ClosestPoint { n, data } => {
-            println!("machine: {}", bench::machine());
-            for f in facemorph::closest_point::bench::queries(n, data.as_deref())? {
-                println!("{f}");
-            }
-            Ok(())
-        }
+        Args::ClosestPoint { n, data } => bench::closest_point(n, data.as_deref(), &mut print),
     }
 }
 

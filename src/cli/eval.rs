@@ -79,14 +79,12 @@ pub fn run(a: Args) -> Result<()> {
             metrics,
             output,
         } => {
-            build.check_output("-o", &output)?;
-            facemorph::output::check_folder(&output)?;
-            let c = facemorph::model::metrics::evaluate(
+            let c = facemorph::model::metrics::write_folder(
                 &build,
                 &metrics,
+                &output,
                 &facemorph::model::build::Quiet,
             )?;
-            c.write(&output)?;
             print(c.lines());
             println!(
                 "eval model: {} shapes, distances on {} vertices (mm); wrote {}/metrics.{{csv,json,png}}",

@@ -23,19 +23,15 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Result<()> {
-    facemorph::output::check_output_folder(&a.output, &[("--facekit", &a.facekit)])?;
     let t0 = Instant::now();
-    let kit = ict::load(&a.facekit, a.face_vertices)?;
+    let (kit, targets) = ict::write_targets(&a.facekit, a.face_vertices, &a.options, &a.output)?;
     println!(
-        "ict-targets: read {} identity modes and {} expressions ({} face vertices, {} triangles) in {:.2} s",
+        "ict-targets: read {} identity modes and {} expressions ({} face vertices, {} triangles)",
         kit.identity.len(),
         kit.expressions.len(),
         kit.neutral.positions.len(),
         kit.neutral.triangles.len(),
-        t0.elapsed().as_secs_f64()
     );
-    let targets = ict::generate(&kit, &a.options)?;
-    ict::write(&targets, &a.output)?;
     for t in &targets {
         println!("{}", t.describe());
     }

@@ -20,16 +20,8 @@ pub struct Args {
     renderings: usize,
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    #[arg(short, value_parser = json_output)]
+    #[arg(short, value_parser = facemorph::output::guard::json_output)]
     o: PathBuf,
-}
-
-fn json_output(s: &str) -> std::result::Result<PathBuf, String> {
-    if s.to_lowercase().ends_with(".json") {
-        Ok(PathBuf::from(s))
-    } else {
-        Err("the mapping is a .json file".into())
-    }
 }
 
 pub fn run(a: Args) -> Result<()> {

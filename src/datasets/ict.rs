@@ -461,6 +461,22 @@ pub fn generate(kit: &FaceKit, o: &GenOptions) -> Result<Vec<Synthetic>> {
 }
 
 /// Each target as `DIR/<name>.ply` (mm), `<name>.json` (68 landmarks) and `<name>.truth.json`.
+/// `facemorph ict-targets`: the FaceKit at `facekit` (cropped to `face_vertices`) read, `o`'s
+/// targets drawn from it and written to the folder `output` (refused where it holds the kit).
+/// Returns the kit beside the targets, for the report.
+pub fn write_targets(
+    facekit: &Path,
+    face_vertices: usize,
+    o: &GenOptions,
+    output: &Path,
+) -> Result<(FaceKit, Vec<Synthetic>)> {
+    crate::output::check_output_folder(output, &[("--facekit", facekit)])?;
+    let kit = load(facekit, face_vertices)?;
+    let targets = generate(&kit, o)?;
+    write(&targets, output)?;
+    Ok((kit, targets))
+}
+
 pub fn write(targets: &[Synthetic], dir: &Path) -> Result<()> {
     crate::output::claim_folder(dir, "ict-targets")?;
     for t in targets {

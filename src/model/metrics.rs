@@ -287,6 +287,21 @@ pub fn evaluate(
     curves(&t.neutral, o).map_err(|e| e.in_file(&build.registrations))
 }
 
+/// `eval model`: [`evaluate`] written to the folder `output` (refused where it holds an input or
+/// is not facemorph's to write).
+pub fn write_folder(
+    build: &super::build::Options,
+    o: &Options,
+    output: &Path,
+    progress: &dyn super::build::Progress,
+) -> Result<Curves> {
+    build.check_output("-o", output)?;
+    crate::output::check_folder(output)?;
+    let c = evaluate(build, o, progress)?;
+    c.write(output)?;
+    Ok(c)
+}
+
 impl Curves {
     /// The curves as a table (`eval model`).
     pub fn lines(&self) -> Vec<String> {

@@ -98,6 +98,11 @@ pub fn h5_output(s: &str) -> std::result::Result<PathBuf, String> {
     with_extension(s, &["h5"], "a model file (HDF5)")
 }
 
+/// `-o` of a command that writes a JSON file (a landmark mapping).
+pub fn json_output(s: &str) -> std::result::Result<PathBuf, String> {
+    with_extension(s, &["json"], "a JSON file")
+}
+
 /// `-o` of a command that writes landmarks (the format follows the extension).
 pub fn landmarks_output(s: &str) -> std::result::Result<PathBuf, String> {
     with_extension(
