@@ -17,9 +17,10 @@
 //! layer 6: kernel closest_point render landmarker
 //! layer 7: gp
 //! layer 8: register
-//! layer 9: eval datasets model
-//! layer 10: fit describe
-//! layer 11: bench
+//! layer 9: eval model
+//! layer 10: datasets
+//! layer 11: fit describe
+//! layer 12: bench
 //! ```
 //!
 //! `gpu` is the device only; each GPU stage lives in its stage's module beside its CPU twin

@@ -100,6 +100,7 @@ fn one_face(nets: &Nets, img: &RgbImage, what: &str) -> Face {
 fn test_mapping(path: &Path) {
     Mapping {
         model: "test".into(),
+        model_sha256: None,
         renderings: 0,
         points: vec![None; 468],
         ibug: (0..68)

@@ -6,8 +6,9 @@ use facemorph::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::time::Instant;
 
-/// Fit a morphable model to a photo (or a folder of photos) with its 2-D landmarks: pose,
-/// shape, expression, colour and light by Metropolis–Hastings on the rendered likelihood.
+/// Fit a morphable model to a photo (or a folder of photos) with its 2-D landmarks, given or
+/// detected: pose, shape, expression, colour and light by Metropolis–Hastings on the rendered
+/// likelihood.
 #[derive(clap::Args)]
 pub struct Args {
     #[command(flatten)]

@@ -2,9 +2,11 @@
 //! folder is a result folder ([`crate::output::result`]: written under a temporary name, marked
 //! with its recipe, renamed into place, and never put over a folder facemorph did not write);
 //! `--resume` keeps those that are complete and of the same recipe, and `--shard i/n` takes every
-//! n-th photo.
+//! n-th photo. A photo without landmarks (no `--landmarks`, no landmark file beside it in a
+//! folder) has them detected (`super::detected`), and `fit.json` says where they came from.
 
 use super::chain::Observer;
+use super::detected::{Detector, LandmarkSource};
 use super::face::FitModel;
 use super::run::{self, Options};
 use crate::error::{Error, Result};
@@ -18,13 +20,25 @@ pub struct Batch {
     /// (then the colour prior is used).
     #[arg(long)]
     pub model: PathBuf,
-    /// A photo (.png, .jpg), or a folder of photos each with landmarks of the same stem.
+    /// A photo (.png, .jpg), or a folder of photos.
     #[arg(long)]
     pub image: PathBuf,
     /// The photo's 2-D landmarks (.pts iBUG-68, .tlms, .json with names); for a folder, found
-    /// by stem (stem.pts, stem.tlms, stem.json).
+    /// by stem (stem.pts, stem.tlms, stem.json). Without them the built-in landmarker finds them.
     #[arg(long)]
     pub landmarks: Option<PathBuf>,
+    /// For detected landmarks: the model's landmark mapping (`facemorph landmark-mapping`;
+    /// default: STEM.landmark-mapping.json beside the model, else measured, about 15 s).
+    #[arg(long)]
+    pub landmark_mapping: Option<PathBuf>,
+    /// For detected landmarks: the folder with MediaPipe's networks (default: $FACEMORPH_NETS,
+    /// else the checkout's data/mediapipe, which scripts/fetch-landmarker fills).
+    #[arg(long)]
+    pub nets: Option<PathBuf>,
+    /// For detected landmarks: fit every face a photo shows, largest first, each into its own
+    /// fit folder STEM-1, STEM-2, … inside -o (default: the largest face).
+    #[arg(long)]
+    pub all_faces: bool,
     /// Output: the fit folder (one photo) or the folder of fit folders (one per photo stem).
     #[arg(short, long, value_parser = crate::flags::output_folder)]
     pub output: PathBuf,
@@ -42,10 +56,12 @@ pub struct Batch {
     pub shard: Option<String>,
 }
 
+#[derive(Clone, Debug)]
 pub struct Job {
     pub name: String,
     pub image: PathBuf,
-    pub landmarks: PathBuf,
+    /// None: detected.
+    pub landmarks: Option<PathBuf>,
     pub output: PathBuf,
 }
 
@@ -54,10 +70,11 @@ const LANDMARK_EXT: [&str; 3] = ["pts", "tlms", "json"];
 
 pub fn jobs(b: &Batch) -> Result<Vec<Job>> {
     if !b.image.is_dir() {
-        let landmarks = b
-            .landmarks
-            .clone()
-            .ok_or_else(|| Error::file(&b.image, "no --landmarks given for this photo"))?;
+        if b.all_faces && b.landmarks.is_some() {
+            return Err(Error::usage(
+                "--all-faces fits every face the landmarker finds; with --landmarks there is one",
+            ));
+        }
         if b.shard.is_some() {
             return Err(Error::usage(format!(
                 "--shard splits a folder of photos; {} is one photo",
@@ -72,7 +89,7 @@ pub fn jobs(b: &Batch) -> Result<Vec<Job>> {
         return Ok(vec![Job {
             name,
             image: b.image.clone(),
-            landmarks,
+            landmarks: b.landmarks.clone(),
             output: b.output.clone(),
         }]);
     }
@@ -92,17 +109,10 @@ pub fn jobs(b: &Batch) -> Result<Vec<Job>> {
         }
         let raw = p.file_stem().unwrap_or_default();
         let stem = raw.to_string_lossy().to_string();
-        let Some(landmarks) = LANDMARK_EXT
+        let landmarks = LANDMARK_EXT
             .iter()
             .map(|e| b.image.join(format!("{stem}.{e}")))
-            .find(|l| l.is_file())
-        else {
-            eprintln!(
-                "warning: {}: no landmarks {stem}.pts/.tlms/.json beside it; skipped",
-                p.display()
-            );
-            continue;
-        };
+            .find(|l| l.is_file());
         let (name, mapped) = crate::output::name::result_name(raw);
         if mapped {
             eprintln!(
@@ -120,10 +130,7 @@ pub fn jobs(b: &Batch) -> Result<Vec<Job>> {
     }
     crate::output::name::check_unique(out.iter().map(|j| (j.name.as_str(), j.image.as_path())))?;
     if out.is_empty() {
-        return Err(Error::file(
-            &b.image,
-            "no photos (.png, .jpg) with landmarks found",
-        ));
+        return Err(Error::file(&b.image, "no photos (.png, .jpg) found"));
     }
     crate::flags::take_shard(out, b.shard.as_deref())
 }
@@ -137,11 +144,15 @@ pub fn current(dir: &Path, recipe: &Recipe) -> std::result::Result<(), String> {
         .map_err(|e| e.to_string())
 }
 
-/// What shapes a fit: the model, photo, landmarks and mapping by contents, and every setting.
-pub fn recipe(model: &Recipe, job: &Job) -> Result<Recipe> {
+/// What shapes a fit: the model, photo, landmarks (a file, or the detector and the face) and
+/// mapping by contents, and every setting.
+pub fn recipe(model: &Recipe, task: &Task) -> Result<Recipe> {
     let mut r = model.clone();
-    r.file("--image", &job.image)?;
-    r.file("--landmarks", &job.landmarks)?;
+    r.file("--image", &task.job.image)?;
+    match &task.source {
+        LandmarkSource::File { .. } => r.file("--landmarks", &task.errors)?,
+        LandmarkSource::Detector { face, .. } => r.set("detected", face),
+    }
     Ok(r)
 }
 
@@ -164,15 +175,21 @@ fn check_outputs(b: &Batch, jobs: &[Job]) -> Result<()> {
         inputs.push(("--mapping", m));
     }
     for j in jobs {
-        inputs.push(("--landmarks", &j.landmarks));
+        if let Some(l) = &j.landmarks {
+            inputs.push(("--landmarks", l));
+        }
+    }
+    if let Some(m) = &b.landmark_mapping {
+        inputs.push(("--landmark-mapping", m));
     }
     guard::apart(&[("-o", &b.output)], &inputs)?;
-    if !b.image.is_dir() {
+    if !b.image.is_dir() && !b.all_faces {
         result::check_replaceable(&b.output)?;
     } else if b.output.exists() && !b.output.is_dir() {
         return Err(Error::file(
             &b.output,
-            "exists and is a file, not a folder: the output of a folder of photos is a folder",
+            "exists and is a file, not a folder: the output of a folder of photos (or of \
+             --all-faces) is a folder",
         ));
     }
     Ok(())
@@ -199,22 +216,89 @@ pub fn read_photo(path: &Path) -> Result<image::RgbImage> {
     Ok(img)
 }
 
-/// Fits one job into its folder (written under a temporary name, then renamed into place).
+/// One fit to do: a face of a photo with its landmarks, and where it goes.
+pub struct Task {
+    /// The job, named and placed for this face.
+    pub job: Job,
+    pub photo: image::RgbImage,
+    pub landmarks: Vec<(String, [f64; 2])>,
+    pub source: LandmarkSource,
+    /// The file the landmarks' errors name: the landmark file, or the photo they were found in.
+    pub errors: PathBuf,
+}
+
+/// A job's fits: its landmark file's one, or one per detected face (the largest only, unless
+/// `all_faces`, when each is named STEM-k inside `output`). No face is an error naming the photo.
+pub fn tasks(
+    job: &Job,
+    detector: Option<&Detector>,
+    all_faces: bool,
+    output: &Path,
+) -> Result<Vec<Task>> {
+    let photo = read_photo(&job.image)?;
+    let Some(detector) = job.landmarks.is_none().then_some(detector).flatten() else {
+        let path = job
+            .landmarks
+            .clone()
+            .ok_or_else(|| Error::file(&job.image, "no landmarks and no detector"))?;
+        return Ok(vec![Task {
+            landmarks: crate::landmarks::read_2d(&path)?,
+            source: LandmarkSource::File {
+                path: path.display().to_string(),
+            },
+            errors: path,
+            job: job.clone(),
+            photo,
+        }]);
+    };
+    let faces = detector.faces(&photo, &job.image)?;
+    if faces.is_empty() {
+        return Err(crate::landmarker::batch::no_face(&job.image));
+    }
+    let keep = if all_faces { faces.len() } else { 1 };
+    Ok(faces
+        .into_iter()
+        .take(keep)
+        .enumerate()
+        .map(|(k, f)| {
+            let mut job = job.clone();
+            if all_faces {
+                job.name = format!("{}-{}", job.name, k + 1);
+                job.output = output.join(&job.name);
+            }
+            Task {
+                landmarks: f.landmarks,
+                source: f.source,
+                errors: job.image.clone(),
+                photo: photo.clone(),
+                job,
+            }
+        })
+        .collect())
+}
+
+/// Fits one task into its folder (written under a temporary name, then renamed into place).
 pub fn fit_one(
     model: &FitModel,
     model_path: &Path,
-    job: &Job,
+    task: &Task,
     recipe: &Recipe,
     o: &Options,
     observer: &dyn Observer,
 ) -> Result<run::Fit> {
+    let job = &task.job;
     // A folder that is not facemorph's is never replaced: say so before the work.
     result::check_replaceable(&job.output)?;
-    let photo = read_photo(&job.image)?;
-    let lms = crate::landmarks::read_2d(&job.landmarks)?;
-    let fit = run::fit(model, &photo, &job.image, &lms, &job.landmarks, o, observer)?;
+    let mut o = o.clone();
+    if matches!(task.source, LandmarkSource::Detector { .. }) {
+        // The detector names its landmarks as the model does (iBUG ids); a photo-id mapping is for files.
+        o.mapping = None;
+    }
+    let (photo, lms) = (&task.photo, &task.landmarks);
+    let mut fit = run::fit(model, photo, &job.image, lms, &task.errors, &o, observer)?;
+    fit.details.landmarks_from = Some(task.source.clone());
     result::publish(&job.output, recipe, |tmp| {
-        super::folder::write(tmp, &fit, model, model_path, &photo)
+        super::folder::write(tmp, &fit, model, model_path, photo)
     })?;
     Ok(fit)
 }
@@ -244,8 +328,20 @@ pub fn run(b: &Batch, progress: &dyn Progress) -> Result<usize> {
     let jobs = jobs(b)?;
     check_outputs(b, &jobs)?;
     let model = load_model(&b.model, b.settings.fitting_vertices)?;
-    let shared = batch_recipe(b)?;
-    if b.image.is_dir() {
+    let mut shared = batch_recipe(b)?;
+    let detector = if jobs.iter().any(|j| j.landmarks.is_none()) {
+        let d = Detector::load(
+            b.nets.as_deref(),
+            b.landmark_mapping.as_deref(),
+            &model,
+            &b.model,
+        )?;
+        shared.set("landmarker", d.recipe());
+        Some(d)
+    } else {
+        None
+    };
+    if b.image.is_dir() || b.all_faces {
         result::remove_stale_partials(&b.output, None);
     }
     if model.color_prior {
@@ -255,51 +351,74 @@ pub fn run(b: &Batch, progress: &dyn Progress) -> Result<usize> {
         );
     }
     let o = b.settings.options(b.mapping.clone());
-    let mut failed = 0;
+    let lone = jobs.len() == 1 && !b.all_faces;
+    let (mut failed, mut fits) = (0, 0);
     for job in &jobs {
-        let recipe = match recipe(&shared, job) {
-            Ok(r) => r,
+        let tasks = match tasks(job, detector.as_ref(), b.all_faces, &b.output) {
+            Ok(t) => t,
             Err(e) => {
                 failed += 1;
-                if jobs.len() == 1 {
+                if lone {
                     return Err(e);
                 }
                 progress.finished(job, &Outcome::Failed(e));
                 continue;
             }
         };
-        // None: nothing to keep; Some(Err(why)): a kept fit that is redone.
-        let kept = (b.resume && job.output.exists()).then(|| current(&job.output, &recipe));
-        let outcome = if let Some(Ok(())) = kept {
-            Outcome::Kept
-        } else {
-            if let Some(Err(why)) = &kept {
-                eprintln!(
-                    "warning: {}: the kept fit is not usable ({why}); fitting it again",
-                    job.output.display()
-                );
-            }
-            let observer = progress.observer(job);
-            let t = std::time::Instant::now();
-            match fit_one(&model, &b.model, job, &recipe, &o, observer.as_ref()) {
-                Ok(fit) => Outcome::Fitted {
-                    fit: Box::new(fit),
-                    seconds: t.elapsed().as_secs_f64(),
-                },
-                Err(e) => {
-                    failed += 1;
-                    Outcome::Failed(e)
+        for task in &tasks {
+            fits += 1;
+            let outcome = fit_task(b, &model, &shared, task, &o, progress);
+            if let Outcome::Failed(e) = &outcome {
+                failed += 1;
+                // One photo: its error is the command's, one line naming the file.
+                if lone {
+                    return Err(e.clone());
                 }
             }
-        };
-        // One photo: its error is the command's, one line naming the file.
-        if let (1, Outcome::Failed(e)) = (jobs.len(), &outcome) {
-            return Err(e.clone());
+            progress.finished(&task.job, &outcome);
         }
-        progress.finished(job, &outcome);
     }
     if failed > 0 {
-        crate::bail!("{failed} of {} photos failed (reasons above)", jobs.len());
+        crate::bail!(
+            "{failed} of {} fits failed or found no face (reasons above)",
+            fits.max(jobs.len())
+        );
     }
-    Ok(jobs.len())
+    Ok(fits)
+}
+
+/// One task of the batch: kept (`--resume`, complete and of the same recipe) or fitted.
+fn fit_task(
+    b: &Batch,
+    model: &FitModel,
+    shared: &Recipe,
+    task: &Task,
+    o: &Options,
+    progress: &dyn Progress,
+) -> Outcome {
+    let job = &task.job;
+    let recipe = match recipe(shared, task) {
+        Ok(r) => r,
+        Err(e) => return Outcome::Failed(e),
+    };
+    // None: nothing to keep; Some(Err(why)): a kept fit that is redone.
+    let kept = (b.resume && job.output.exists()).then(|| current(&job.output, &recipe));
+    if let Some(Ok(())) = kept {
+        return Outcome::Kept;
+    }
+    if let Some(Err(why)) = &kept {
+        eprintln!(
+            "warning: {}: the kept fit is not usable ({why}); fitting it again",
+            job.output.display()
+        );
+    }
+    let observer = progress.observer(job);
+    let t = std::time::Instant::now();
+    match fit_one(model, &b.model, task, &recipe, o, observer.as_ref()) {
+        Ok(fit) => Outcome::Fitted {
+            fit: Box::new(fit),
+            seconds: t.elapsed().as_secs_f64(),
+        },
+        Err(e) => Outcome::Failed(e),
+    }
 }

@@ -197,6 +197,7 @@ pub fn measure(
     Ok((
         Mapping {
             model: name.to_string(),
+            model_sha256: None,
             renderings: o.renderings,
             points,
             ibug,
@@ -216,7 +217,8 @@ pub fn write_file(
     crate::output::guard::apart(&[("-o", out)], &[("--model", model_path)])?;
     let model = super::batch::load_model(model_path, 0)?;
     let nets = Nets::load(nets)?;
-    let (mapping, report) = measure(&model, &model_path.display().to_string(), &nets, o)?;
+    let (mut mapping, report) = measure(&model, &model_path.display().to_string(), &nets, o)?;
+    mapping.model_sha256 = Some(crate::landmarker::record::sha256_file(model_path)?);
     mapping.write(out)?;
     Ok(report)
 }
@@ -226,7 +228,7 @@ pub fn write_file(
 /// guesses the brows from the brow ridge alone: without paint it found the face in 113 of 200
 /// renderings, its brow points landed ~12 mm below the model's brow landmarks, and the mapped brows
 /// of real photos (the astronaut, james) came out 13–15 % of the eye distance too high.
-fn painted(model: &FitModel) -> Arc<crate::render::morphable::Morphable> {
+pub fn painted(model: &FitModel) -> Arc<crate::render::morphable::Morphable> {
     use crate::render::morphable::{Basis, Morphable};
     let full = &model.full;
     let reference = &model.momo.reference.positions;

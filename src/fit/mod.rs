@@ -10,6 +10,7 @@ pub mod batch;
 pub mod chain;
 pub mod crop;
 pub mod dense_mapping;
+pub mod detected;
 pub mod face;
 pub mod folder;
 pub mod init;

@@ -122,6 +122,10 @@ pub struct Details {
     /// The image chain's best sample (highest posterior), where `parameters` are the mean.
     #[serde(default)]
     pub best_sample: Option<Parameters>,
+    /// Where the landmarks came from: a file, or the built-in landmarker with its scores (absent
+    /// in fits made before it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub landmarks_from: Option<super::detected::LandmarkSource>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -548,6 +552,7 @@ pub fn fit(
             0
         },
         best_sample,
+        landmarks_from: None,
     };
     let image_evaluations = post.renderer.timings().evaluations;
     Ok(Fit {

@@ -850,6 +850,7 @@ mod tests {
     fn mapping(n: usize) -> Mapping {
         Mapping {
             model: "m.h5".into(),
+            model_sha256: None,
             renderings: 1,
             points: vec![None; crate::landmarker::NUM_LANDMARKS],
             ibug: (0..n)

@@ -32,6 +32,9 @@ pub struct Combination {
 pub struct Mapping {
     /// The model it was measured on (as given).
     pub model: String,
+    /// The model file's SHA-256 (absent in mappings written before it was recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model_sha256: Option<String>,
     pub renderings: usize,
     /// One per MediaPipe point; None where no rendering landed it on the face.
     pub points: Vec<Option<Point>>,
@@ -48,8 +51,26 @@ impl Mapping {
     }
 
     pub fn write(&self, path: &Path) -> Result<()> {
-        let text = serde_json::to_string_pretty(self).map_err(|e| Error::file(path, e))?;
-        std::fs::write(path, text).map_err(|e| Error::file(path, e))
+        crate::output::write_atomic(path, |tmp| {
+            std::fs::write(tmp, self.to_json()).map_err(|e| Error::file(tmp, e))
+        })
+    }
+
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).expect("plain data serialises")
+    }
+
+    /// Why this mapping is not that of the model file with SHA-256 `model_sha256` (None: it is,
+    /// or it does not say).
+    pub fn other_model(&self, model_sha256: &str) -> Option<String> {
+        match &self.model_sha256 {
+            Some(s) if s != model_sha256 => Some(format!(
+                "measured on another model file than this one (sha256 {}…, this one's {}…)",
+                &s[..s.len().min(12)],
+                &model_sha256[..model_sha256.len().min(12)]
+            )),
+            _ => None,
+        }
     }
 
     fn check(&self) -> std::result::Result<(), String> {
@@ -180,6 +201,7 @@ mod tests {
     fn applying_a_mapping_and_reading_a_bad_one() {
         let mut m = Mapping {
             model: "m.h5".into(),
+            model_sha256: None,
             renderings: 1,
             points: vec![None; super::super::NUM_LANDMARKS],
             ibug: vec![Combination {

@@ -29,6 +29,16 @@ pub(super) fn sum_file(path: &Path) -> Result<Sum> {
     Ok(sum_bytes(&data))
 }
 
+/// A file's SHA-256 in hex.
+pub fn sha256_file(path: &Path) -> Result<String> {
+    Ok(sum_file(path)?.sha256)
+}
+
+/// Bytes' SHA-256 in hex.
+pub fn sha256(data: &[u8]) -> String {
+    sum_bytes(data).sha256
+}
+
 /// An input file by name and SHA-256.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Input {
