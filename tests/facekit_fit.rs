@@ -8,7 +8,6 @@
 
 mod common;
 
-use facemorph::fit::chain::Observer;
 use facemorph::fit::face::FitModel;
 use facemorph::landmarker::pipeline::Nets;
 use facemorph::render::engine::CpuRenderer;
@@ -69,9 +68,6 @@ fn error(
 
 /// iBUG id and photo position.
 type Landmarks = Vec<(String, [f64; 2])>;
-
-struct Quiet;
-impl Observer for Quiet {}
 
 /// A face of the model at a known pose: its projected 68 and the landmarker's through the
 /// model's measured mapping agree (68 within 5 %, the inner 51 within 4.5 % of the eye
@@ -176,7 +172,7 @@ fn fits_of_real_photos_keep_their_landmarks_within_five_percent() {
             &given,
             Path::new(&name),
             &o,
-            &Quiet,
+            &facemorph::fit::chain::Quiet,
         )
         .unwrap();
         let fitted: Vec<(String, [f64; 2])> = fit

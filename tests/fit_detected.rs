@@ -157,6 +157,16 @@ fn photos_without_landmarks_are_fitted_from_detected_ones() {
         }
     }
 
+    // The landmarker's STEM.json beside a photo is not a landmark file: the photo is detected
+    // again, so its fit is the same and --resume keeps it.
+    std::fs::copy(lms.join("astro.json"), st.photos.join("astro.json")).unwrap();
+    let o = fit(&st, &st.photos, &out, &["--resume"]);
+    assert!(
+        text(&o.stdout).contains("astro: kept"),
+        "{}",
+        text(&o.stderr)
+    );
+
     // One photo, every face: a folder of fit folders.
     let each = st.dir.path().join("each");
     let o = fit(&st, &st.photos.join("astro.png"), &each, &["--all-faces"]);

@@ -112,7 +112,7 @@ pub fn jobs(b: &Batch) -> Result<Vec<Job>> {
         let landmarks = LANDMARK_EXT
             .iter()
             .map(|e| b.image.join(format!("{stem}.{e}")))
-            .find(|l| l.is_file());
+            .find(|l| l.is_file() && !is_landmarker_record(l));
         let (name, mapped) = crate::output::name::result_name(raw);
         if mapped {
             eprintln!(
@@ -133,6 +133,17 @@ pub fn jobs(b: &Batch) -> Result<Vec<Job>> {
         return Err(Error::file(&b.image, "no photos (.png, .jpg) found"));
     }
     crate::flags::take_shard(out, b.shard.as_deref())
+}
+
+/// Whether `path` is what `facemorph landmarks` writes as STEM.json (468 points, not a fit's
+/// landmark file): such a photo has its landmarks detected again, which is as cheap as reading them.
+fn is_landmarker_record(path: &Path) -> bool {
+    path.extension().is_some_and(|e| e == "json")
+        && std::fs::read(path).ok().is_some_and(|b| {
+            serde_json::from_slice::<serde_json::Value>(&b)
+                .ok()
+                .is_some_and(|v| v["kind"] == crate::landmarker::batch::KIND)
+        })
 }
 
 /// Whether `dir` holds a complete fit made by `recipe`: its marker's recipe and file sums match

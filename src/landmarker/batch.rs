@@ -83,7 +83,7 @@ pub struct Job {
 pub const PHOTO_EXT: [&str; 3] = ["png", "jpg", "jpeg"];
 
 /// What the JSON says of itself.
-const KIND: &str = "facemorph-landmarks";
+pub const KIND: &str = "facemorph-landmarks";
 
 /// The photos to do: the one given, or those of the folder (by extension, sorted by name),
 /// every n-th with `--shard`. A stem that is no plain file name, or that would collide with the
