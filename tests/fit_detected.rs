@@ -7,7 +7,7 @@
 mod common;
 
 use common::cli::{facemorph, refused, s, text};
-use facemorph::landmarker::mapping::{Combination, Mapping};
+use facemorph::landmarker::mapping::{Combination, Mapping, Point};
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
@@ -19,12 +19,22 @@ const DOME_POINTS: [usize; 20] = [
     1, 168, 33, 133, 362, 263, 61, 291, 0, 17, 70, 300, 234, 454, 172, 397, 148, 377, 152, 98,
 ];
 
-fn mapping(model_sha256: Option<String>) -> Mapping {
+/// The dome's mapping: its landmark k is MediaPipe point DOME_POINTS[k], which lands on the
+/// landmark's vertex `vertices[k]` (with a spread of 2 mm).
+fn mapping(model_sha256: Option<String>, vertices: &[u32]) -> Mapping {
+    let mut points = vec![None; 468];
+    for (&p, &v) in DOME_POINTS.iter().zip(vertices) {
+        points[p] = Some(Point {
+            vertex: v,
+            spread_mm: 2.0,
+            hits: 1,
+        });
+    }
     Mapping {
         model: "dome.h5".into(),
         model_sha256,
         renderings: 0,
-        points: vec![None; 468],
+        points,
         // iBUG ids past the dome's twenty have no model landmark, and the fit leaves them out.
         ibug: (0..68)
             .map(|k| Combination {
@@ -39,6 +49,7 @@ struct Setup {
     dir: tempfile::TempDir,
     model: PathBuf,
     photos: PathBuf,
+    vertices: Vec<u32>,
 }
 
 /// The dome model with its mapping beside it, and a folder with the astronaut and a photo of no
@@ -47,8 +58,20 @@ fn setup() -> Option<Setup> {
     let astronaut = common::shared_file("images/astronaut.png")?;
     let dir = tempfile::tempdir().unwrap();
     let model = dir.path().join("dome.h5");
-    facemorph::model::file::write_momo(&model, &common::dome_momo(40, 4, 2, 3)).unwrap();
-    mapping(None)
+    let momo = common::dome_momo(40, 4, 2, 3);
+    facemorph::model::file::write_momo(&model, &momo).unwrap();
+    let vertices: Vec<u32> = momo
+        .landmarks
+        .iter()
+        .map(|l| {
+            momo.reference
+                .positions
+                .iter()
+                .position(|p| *p == l.point)
+                .unwrap() as u32
+        })
+        .collect();
+    mapping(None, &vertices)
         .write(&dir.path().join("dome.landmark-mapping.json"))
         .unwrap();
     let photos = dir.path().join("photos");
@@ -59,7 +82,12 @@ fn setup() -> Option<Setup> {
     })
     .save(photos.join("wall.png"))
     .unwrap();
-    Some(Setup { dir, model, photos })
+    Some(Setup {
+        dir,
+        model,
+        photos,
+        vertices,
+    })
 }
 
 fn fit(st: &Setup, image: &Path, out: &Path, extra: &[&str]) -> Output {
@@ -127,7 +155,8 @@ fn photos_without_landmarks_are_fitted_from_detected_ones() {
         .ends_with("dome.landmark-mapping.json"));
     assert_eq!(from["detector_sha256"].as_str().unwrap().len(), 64);
 
-    // The targets are the landmarker's points through the mapping.
+    // The targets are the landmarker's points through the mapping (the 68, of which the dome
+    // has twenty) and the points themselves that the mapping puts on a vertex.
     let map = st.dir.path().join("dome.landmark-mapping.json");
     let lms = st.dir.path().join("lms");
     let l = facemorph()
@@ -142,11 +171,17 @@ fn photos_without_landmarks_are_fitted_from_detected_ones() {
         .unwrap();
     assert!(l.status.success(), "{}", text(&l.stderr));
     let pts = facemorph::landmarks::read_2d(&lms.join("astro.pts")).unwrap();
+    let record: facemorph::landmarker::batch::Record =
+        serde_json::from_slice(&std::fs::read(lms.join("astro.json")).unwrap()).unwrap();
     let r = facemorph::fit::result::read(&out.join("astro"))
         .unwrap()
         .result;
-    assert_eq!(r.landmarks.len(), 20, "the dome has twenty of the 68");
-    for (f, (id, p)) in r.landmarks.iter().zip(&pts) {
+    assert_eq!(
+        r.landmarks.len(),
+        40,
+        "twenty of the 68 and twenty dense points"
+    );
+    for (f, (id, p)) in r.landmarks[..20].iter().zip(&pts) {
         assert_eq!(&f.id, id);
         for a in 0..2 {
             assert!(
@@ -155,6 +190,13 @@ fn photos_without_landmarks_are_fitted_from_detected_ones() {
                 f.target
             );
         }
+    }
+    let mut dense: Vec<usize> = DOME_POINTS.to_vec();
+    dense.sort();
+    for (f, &i) in r.landmarks[20..].iter().zip(&dense) {
+        assert_eq!(f.id, format!("mp:{i}"));
+        let p = record.points[i];
+        assert_eq!(f.target, [p[0] as f64, p[1] as f64]);
     }
 
     // The landmarker's STEM.json beside a photo is not a landmark file: the photo is detected
@@ -227,7 +269,9 @@ fn no_face_missing_networks_and_another_models_mapping_are_refused() {
         ],
     );
     let other = st.dir.path().join("other.json");
-    mapping(Some("0".repeat(64))).write(&other).unwrap();
+    mapping(Some("0".repeat(64)), &st.vertices)
+        .write(&other)
+        .unwrap();
     run(
         &args(
             &st.photos.join("astro.png"),

@@ -53,8 +53,9 @@ pub struct Faces {
     /// Renderings of james (0–100).
     #[arg(long, default_value_t = 2, value_parser = crate::flags::count(0, 100))]
     pub james_renders: usize,
-    /// Fit from the built-in landmarker's 68 points through this model mapping
-    /// (`facemorph landmark-mapping`) instead of the scan's landmarks projected.
+    /// Fit from the built-in landmarker's points through this model mapping
+    /// (`facemorph landmark-mapping`: the 68 and the dense points, as `fit` does for a photo
+    /// without landmarks) instead of the scan's landmarks projected.
     #[arg(long)]
     pub detected: Option<PathBuf>,
 }
@@ -164,7 +165,8 @@ fn detect(cases: &mut [Case], path: &Path) -> Result<()> {
         let face = faces.first().ok_or_else(|| {
             crate::error::Error::msg(format!("{}: the landmarker found no face", c.name))
         })?;
-        c.landmarks = mapping.ibug(&face.points);
+        c.landmarks =
+            crate::fit::detected::fit_landmarks(&mapping, &face.points, c.photo.dimensions());
     }
     Ok(())
 }
@@ -459,7 +461,12 @@ pub fn report(
     out: &mut dyn FnMut(String),
 ) -> Result<()> {
     settings.check()?;
-    let o = settings.options(None);
+    let mut o = settings.options(None);
+    if let Some(p) = &faces.detected {
+        o.dense = Some(std::sync::Arc::new(
+            crate::landmarker::mapping::Mapping::read(p)?,
+        ));
+    }
     let model = crate::fit::batch::load_model(model_path, settings.fitting_vertices)?;
     let (scans, cases) = cases(faces, settings.seed)?;
     let measure = Measure::new(&model)?;

@@ -236,6 +236,8 @@ pub struct Task {
     pub source: LandmarkSource,
     /// The file the landmarks' errors name: the landmark file, or the photo they were found in.
     pub errors: PathBuf,
+    /// The model's landmark mapping, for detected landmarks (their dense points).
+    pub dense: Option<std::sync::Arc<crate::landmarker::mapping::Mapping>>,
 }
 
 /// A job's fits: its landmark file's one, or one per detected face (the largest only, unless
@@ -260,6 +262,7 @@ pub fn tasks(
             errors: path,
             job: job.clone(),
             photo,
+            dense: None,
         }]);
     };
     let faces = detector.faces(&photo, &job.image)?;
@@ -282,6 +285,7 @@ pub fn tasks(
                 source: f.source,
                 errors: job.image.clone(),
                 photo: photo.clone(),
+                dense: Some(detector.mapping.clone()),
                 job,
             }
         })
@@ -301,9 +305,11 @@ pub fn fit_one(
     // A folder that is not facemorph's is never replaced: say so before the work.
     result::check_replaceable(&job.output)?;
     let mut o = o.clone();
-    if matches!(task.source, LandmarkSource::Detector { .. }) {
-        // The detector names its landmarks as the model does (iBUG ids); a photo-id mapping is for files.
+    if task.dense.is_some() {
+        // The detector names its landmarks as the model does (iBUG ids and the mapping's dense
+        // points); a photo-id mapping is for files.
         o.mapping = None;
+        o.dense = task.dense.clone();
     }
     let (photo, lms) = (&task.photo, &task.landmarks);
     let mut fit = run::fit(model, photo, &job.image, lms, &task.errors, &o, observer)?;

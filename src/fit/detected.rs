@@ -14,6 +14,7 @@ use crate::landmarker::pipeline::{self, Nets};
 use crate::landmarker::record::{sha256, sha256_file};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// Renderings the on-the-fly mapping is measured from (as `facemorph landmark-mapping`'s default).
 pub const RENDERINGS: usize = 200;
@@ -44,7 +45,8 @@ pub enum LandmarkSource {
     },
 }
 
-/// One detected face's landmarks: iBUG ids "0"–"67" in photo pixels.
+/// One detected face's landmarks in photo pixels: iBUG ids "0"–"67" and the dense points
+/// `mp:i` ([`fit_landmarks`]).
 pub struct Face {
     pub landmarks: Vec<(String, [f64; 2])>,
     pub source: LandmarkSource,
@@ -53,7 +55,7 @@ pub struct Face {
 /// The networks and the model's mapping, read (or measured) once for a batch.
 pub struct Detector {
     nets: Nets,
-    mapping: Mapping,
+    pub mapping: Arc<Mapping>,
     mapping_name: String,
     mapping_sha256: String,
     detector_sha256: String,
@@ -143,7 +145,7 @@ impl Detector {
         let mapping_sha256 = sha256(mapping.to_json().as_bytes());
         Ok(Detector {
             nets: loaded,
-            mapping,
+            mapping: Arc::new(mapping),
             mapping_name: name,
             mapping_sha256,
             detector_sha256,
@@ -169,7 +171,7 @@ impl Detector {
             .map(|(k, f)| {
                 let b = f.detection.bbox;
                 Face {
-                    landmarks: self.mapping.ibug(&f.points),
+                    landmarks: fit_landmarks(&self.mapping, &f.points, photo.dimensions()),
                     source: LandmarkSource::Detector {
                         face: k + 1,
                         faces: n,
@@ -185,4 +187,19 @@ impl Detector {
             })
             .collect())
     }
+}
+
+/// What a fit takes from one face's 468 points: the 68 iBUG landmarks the mapping makes of them,
+/// and the points themselves (`mp:i`, each as uncertain as its spread says; fitted with
+/// `Options::dense` set to the mapping). Those outside the `(width, height)` photo are left out:
+/// the net places points beyond its crop, and so beyond the photo's edge.
+pub fn fit_landmarks(
+    mapping: &Mapping,
+    points: &[[f32; 3]],
+    (w, h): (u32, u32),
+) -> Vec<(String, [f64; 2])> {
+    let mut out = mapping.ibug(points);
+    out.extend(super::dense_landmarks::landmarks(points, mapping));
+    out.retain(|(_, p)| p[0] >= 0.0 && p[1] >= 0.0 && p[0] <= w as f64 && p[1] <= h as f64);
+    out
 }

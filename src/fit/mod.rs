@@ -9,6 +9,7 @@ pub mod background;
 pub mod batch;
 pub mod chain;
 pub mod crop;
+pub mod dense_landmarks;
 pub mod dense_mapping;
 pub mod detected;
 pub mod face;

@@ -37,6 +37,11 @@ pub enum Block {
 }
 
 impl Block {
+    /// Shape and expression: the face's geometry.
+    pub fn is_geometry(&self) -> bool {
+        matches!(self, Block::Shape(_) | Block::Expression(_))
+    }
+
     /// Colour, light and colour transform: what the image alone tells.
     pub fn is_appearance(&self) -> bool {
         matches!(

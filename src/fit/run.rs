@@ -31,6 +31,16 @@ use std::sync::Arc;
 /// vs 1.17°, landmarks 1.54 vs 2.04 px.
 pub const IMAGE_WEIGHT: f64 = 0.05;
 
+/// Whether the image chain moves shape and expression by default: no. The landmark fit's shape is
+/// the fit's, and the image chain fits pose, camera, light and colour to it. Measured over three
+/// stops on `bench fit-scans` (10 faces, mm from the scans; a full fit moving the shape with the
+/// image term against the landmark fit it starts from): from the scans' 68 landmarks 1.238 ± 0.096
+/// against 1.045 ± 0.053, worse on 9 of 10 faces; from the landmarker's points (dense, this stop)
+/// james's photos 1.098 / … against 0.798 / 0.743. The colour model cannot paint what real faces
+/// show (brows, lips, hair at the mask's edge), and the geometry bends to explain it
+/// (issue 24's notes). `--image-shape` turns it on, to measure the image term's shape.
+pub const IMAGE_SHAPE: bool = false;
+
 /// The smallest face a photo's landmarks may span (px, the longer side of their box): fewer is
 /// landmarks bunched at a point, which no pose explains.
 pub const MIN_FACE_PX: f64 = 8.0;
@@ -64,6 +74,11 @@ pub struct Options {
     /// L-BFGS steps on shape, expression, colour, light and pose before the image chain
     /// (`refine`; 0: none, the default — see `refine` for what it measured).
     pub refine_iterations: usize,
+    /// The model's landmark mapping, for photo landmarks `mp:i` (the landmarker's dense points,
+    /// `dense_landmarks`).
+    pub dense: Option<Arc<crate::landmarker::mapping::Mapping>>,
+    /// The image chain moves shape and expression too ([`IMAGE_SHAPE`]).
+    pub image_shape: bool,
 }
 
 impl Default for Options {
@@ -80,6 +95,8 @@ impl Default for Options {
             mapping: None,
             image_weight: IMAGE_WEIGHT,
             refine_iterations: 0,
+            dense: None,
+            image_shape: IMAGE_SHAPE,
         }
     }
 }
@@ -313,7 +330,10 @@ pub fn fit(
     o.pixel.check().map_err(Error::msg)?;
     let (pw, ph) = photo.dimensions();
     let ids: Vec<String> = landmarks.iter().map(|(id, _)| id.clone()).collect();
-    let vertices = model.landmark_vertices(&ids, o.mapping.as_deref())?;
+    let mut vertices = model.landmark_vertices(&ids, o.mapping.as_deref())?;
+    if let Some(m) = &o.dense {
+        vertices = super::dense_landmarks::vertices(&ids, vertices, m);
+    }
     let mut used = vec![];
     for ((id, p), v) in landmarks.iter().zip(&vertices) {
         if !(p[0] >= 0.0 && p[1] >= 0.0 && p[0] <= pw as f64 && p[1] <= ph as f64) {
@@ -365,10 +385,22 @@ pub fn fit(
     let (cw, ch) = image.dimensions();
     let outside = super::background::outside_face(&in_crop, cw as usize, ch as usize);
     let target = Arc::new(Target::with_background(&image, &outside));
-    let noise = super::landmark_noise::ibug(
-        &used.iter().map(|(id, _, _)| id.clone()).collect::<Vec<_>>(),
-        &in_crop,
-    );
+    let used_ids: Vec<String> = used.iter().map(|(id, _, _)| id.clone()).collect();
+    let mut noise = super::landmark_noise::ibug(&used_ids, &in_crop);
+    if let Some(m) = &o.dense {
+        let mean = &model.full.positions.mean;
+        let at: Vec<[f64; 3]> = used
+            .iter()
+            .map(|(_, _, v)| std::array::from_fn(|c| mean[3 * *v as usize + c] as f64))
+            .collect();
+        super::dense_landmarks::widen(
+            &used_ids,
+            &mut noise,
+            m,
+            o.landmark_sigma,
+            super::dense_landmarks::pixels_per_mm(&at, &in_crop),
+        );
+    }
     let lm: Vec<Landmark2d> = used
         .iter()
         .zip(&in_crop)
@@ -430,10 +462,18 @@ pub fn fit(
     let mut light = LightFit::new(model, &image, o.pixel);
     let mut no_light = |_: &Parameters| None;
     let expression = model.expression_rank > 0;
-    let mixtures = [
-        proposals::landmark_mixture(expression),
-        proposals::image_mixture(expression),
-    ];
+    let image_moves: Vec<proposals::Proposal> = proposals::image_mixture(expression)
+        .into_iter()
+        .map(|p| proposals::Proposal {
+            weight: if o.image_shape || !p.block.is_geometry() {
+                p.weight
+            } else {
+                0.0
+            },
+            ..p
+        })
+        .collect();
+    let mixtures = [proposals::landmark_mixture(expression), image_moves];
     let lchain = chain::run(
         Stage::Landmarks,
         &mixtures[0],

@@ -40,6 +40,11 @@ pub struct Settings {
     /// −ln ρ instead of pulling the face away; 0: the whole face is visible.
     #[arg(long, default_value_t = OCCLUSION, value_parser = occlusion, allow_negative_numbers = true)]
     pub occlusion: f64,
+    /// Let the image chain move shape and expression too (by default the shape is the landmark
+    /// fit's and the image chain fits pose, camera, light and colour: on real geometry the image
+    /// term's shape was the worse one, see `fit::run::IMAGE_SHAPE`).
+    #[arg(long)]
+    pub image_shape: bool,
 }
 
 /// The largest `--size` (px): a 4096² fitting image already takes gigabytes in the renderer.
@@ -107,6 +112,7 @@ impl Settings {
             mapping,
             image_weight: self.image_weight,
             refine_iterations: self.refine_steps,
+            image_shape: self.image_shape,
             pixel: PixelModel {
                 occlusion: self.occlusion,
                 ..Default::default()
