@@ -2,6 +2,7 @@
 
 use facemorph::fit::batch::{self, Batch};
 use facemorph::fit::chain::{Observer, Stage};
+use facemorph::fit::detected::LandmarkSource;
 use facemorph::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::time::Instant;
@@ -67,8 +68,17 @@ impl batch::Progress for Report {
             batch::Outcome::Kept => println!("{}: kept (complete)", job.name),
             batch::Outcome::Fitted { fit, seconds } => {
                 let d = &fit.details;
+                let from = match &d.landmarks_from {
+                    Some(LandmarkSource::Detector {
+                        face, faces, score, ..
+                    }) => format!(
+                        "{} landmarks detected (face {face} of {faces}, score {score:.2}), ",
+                        fit.landmarks.len()
+                    ),
+                    _ => String::new(),
+                };
                 println!(
-                    "{}: landmark error {:.2} px (after the landmark chain {:.2} px), ln p = {:.1}, {} image evaluations on {}, {seconds:.1} s → {}",
+                    "{}: {from}landmark error {:.2} px (after the landmark chain {:.2} px), ln p = {:.1}, {} image evaluations on {}, {seconds:.1} s → {}",
                     job.name,
                     d.landmark_error_px,
                     d.landmark_error_after_landmark_chain_px,
