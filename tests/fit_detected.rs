@@ -90,28 +90,35 @@ fn setup() -> Option<Setup> {
     })
 }
 
+/// `fit` of `image` into `out` with short chains and `extra` (which names the networks).
+fn fit_args(st: &Setup, image: &Path, out: &Path, extra: &[&str]) -> Vec<String> {
+    let mut a: Vec<String> = vec![
+        "fit".into(),
+        "--model".into(),
+        s(&st.model),
+        "--image".into(),
+        s(image),
+        "-o".into(),
+        s(out),
+    ];
+    let rest = [
+        "--landmark-steps",
+        "300",
+        "--image-steps",
+        "40",
+        "--size",
+        "160",
+        "--face-px",
+        "100",
+    ];
+    a.extend(rest.iter().chain(extra).map(|v| v.to_string()));
+    a
+}
+
 fn fit(st: &Setup, image: &Path, out: &Path, extra: &[&str]) -> Output {
+    let extra: Vec<&str> = ["--nets", NETS].iter().chain(extra).copied().collect();
     facemorph()
-        .args([
-            "fit",
-            "--model",
-            &s(&st.model),
-            "--image",
-            &s(image),
-            "-o",
-            &s(out),
-            "--nets",
-            NETS,
-            "--landmark-steps",
-            "300",
-            "--image-steps",
-            "40",
-            "--size",
-            "160",
-            "--face-px",
-            "100",
-        ])
-        .args(extra)
+        .args(fit_args(st, image, out, &extra))
         .output()
         .expect("run facemorph")
 }
@@ -231,26 +238,7 @@ fn photos_without_landmarks_are_fitted_from_detected_ones() {
 fn no_face_missing_networks_and_another_models_mapping_are_refused() {
     let Some(st) = setup() else { return };
     let out = st.dir.path().join("fit");
-    let args = |image: &Path, extra: &[&str]| {
-        let mut a: Vec<String> = [
-            "fit",
-            "--model",
-            &s(&st.model),
-            "--image",
-            &s(image),
-            "-o",
-            &s(&out),
-            "--landmark-steps",
-            "50",
-            "--image-steps",
-            "10",
-        ]
-        .iter()
-        .map(|v| v.to_string())
-        .collect();
-        a.extend(extra.iter().map(|v| v.to_string()));
-        a
-    };
+    let args = |image: &Path, extra: &[&str]| fit_args(&st, image, &out, extra);
     let run = |a: &[String], needles: &[&str]| {
         let a: Vec<&str> = a.iter().map(String::as_str).collect();
         refused(&a, None, needles, &[&out]);

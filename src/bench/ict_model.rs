@@ -209,26 +209,48 @@ pub fn run(
     Ok((c, gp.rank() + 1))
 }
 
-/// `bench ict-model`: [`run`], written to `output`, its table printed.
-#[allow(clippy::too_many_arguments)]
-pub fn report(
-    facekit: &Path,
-    face_vertices: usize,
-    model: &Path,
-    target: &Path,
-    registration: &Path,
-    k: usize,
-    output: &Path,
-    print: &mut dyn FnMut(String),
-) -> Result<()> {
-    let (c, training) = run(facekit, face_vertices, model, target, registration, k)?;
-    c.write(output)?;
+/// What `bench ict-model` compares and where it writes.
+#[derive(clap::Args, Clone, Debug)]
+pub struct Setup {
+    #[arg(long)]
+    pub facekit: std::path::PathBuf,
+    /// Crop to FaceKit vertices 0..N, as ict-targets did.
+    #[arg(long, default_value_t = crate::datasets::ict::FACE_VERTICES, value_parser = crate::flags::count(100, 1_000_000))]
+    pub face_vertices: usize,
+    /// The built model (.h5).
+    #[arg(long)]
+    pub model: std::path::PathBuf,
+    /// An unholed ICT target (.ply) and the model's registration of it.
+    #[arg(long)]
+    pub target: std::path::PathBuf,
+    #[arg(long)]
+    pub registration: std::path::PathBuf,
+    /// Leading components compared (1–1000).
+    #[arg(long, default_value_t = 20, value_parser = crate::flags::count(1, 1000))]
+    pub components: usize,
+    /// Output folder (ict-model.json, ict-model.png).
+    #[arg(short, long, value_parser = crate::flags::output_folder)]
+    pub output: std::path::PathBuf,
+}
+
+/// `bench ict-model`: [`run`], written to `s.output`, its table printed.
+pub fn report(s: &Setup, print: &mut dyn FnMut(String)) -> Result<()> {
+    let k = s.components;
+    let (c, training) = run(
+        &s.facekit,
+        s.face_vertices,
+        &s.model,
+        &s.target,
+        &s.registration,
+        k,
+    )?;
+    c.write(&s.output)?;
     for l in c.lines(training, k) {
         print(l);
     }
     print(format!(
         "ict-model: wrote {}/ict-model.{{json,png}}",
-        output.display()
+        s.output.display()
     ));
     Ok(())
 }

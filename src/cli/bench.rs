@@ -89,25 +89,8 @@ pub enum Args {
     /// A model built from registrations of ICT FaceKit faces against the FaceKit's identity
     /// space: principal angles of the leading components and both variance spectra (PNG).
     IctModel {
-        #[arg(long)]
-        facekit: PathBuf,
-        /// Crop to FaceKit vertices 0..N, as ict-targets did.
-        #[arg(long, default_value_t = facemorph::datasets::ict::FACE_VERTICES, value_parser = count(100, 1_000_000))]
-        face_vertices: usize,
-        /// The built model (.h5).
-        #[arg(long)]
-        model: PathBuf,
-        /// An unholed ICT target (.ply) and the model's registration of it.
-        #[arg(long)]
-        target: PathBuf,
-        #[arg(long)]
-        registration: PathBuf,
-        /// Leading components compared (1–1000).
-        #[arg(long, default_value_t = 20, value_parser = count(1, 1000))]
-        components: usize,
-        /// Output folder (ict-model.json, ict-model.png).
-        #[arg(short, long, value_parser = facemorph::flags::output_folder)]
-        output: PathBuf,
+        #[command(flatten)]
+        setup: bench::ict_model::Setup,
     },
 }
 
@@ -129,24 +112,7 @@ pub fn run(a: Args) -> Result<()> {
             faces,
             settings,
         } => bench::scan_fit::report(&model, &faces, &settings, &mut print),
-        Args::IctModel {
-            facekit,
-            face_vertices,
-            model,
-            target,
-            registration,
-            components,
-            output,
-        } => bench::ict_model::report(
-            &facekit,
-            face_vertices,
-            &model,
-            &target,
-            &registration,
-            components,
-            &output,
-            &mut print,
-        ),
+        Args::IctModel { setup } => bench::ict_model::report(&setup, &mut print),
         Args::Prior {
             setup,
             one: Some(size),

@@ -2,7 +2,6 @@
 
 use facemorph::fit::batch::{self, Batch};
 use facemorph::fit::chain::{Observer, Stage};
-use facemorph::fit::detected::LandmarkSource;
 use facemorph::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::time::Instant;
@@ -68,15 +67,11 @@ impl batch::Progress for Report {
             batch::Outcome::Kept => println!("{}: kept (complete)", job.name),
             batch::Outcome::Fitted { fit, seconds } => {
                 let d = &fit.details;
-                let from = match &d.landmarks_from {
-                    Some(LandmarkSource::Detector {
-                        face, faces, score, ..
-                    }) => format!(
-                        "{} landmarks detected (face {face} of {faces}, score {score:.2}), ",
-                        fit.landmarks.len()
-                    ),
-                    _ => String::new(),
-                };
+                let from = d
+                    .landmarks_from
+                    .as_ref()
+                    .and_then(|s| s.summary(fit.landmarks.len()))
+                    .map_or(String::new(), |s| s + ", ");
                 println!(
                     "{}: {from}landmark error {:.2} px (after the landmark chain {:.2} px), ln p = {:.1}, {} image evaluations on {}, {seconds:.1} s → {}",
                     job.name,

@@ -8,7 +8,7 @@ use super::ict::FaceKit;
 use crate::error::{Error, Result};
 use crate::landmarks::Landmark;
 use crate::model::{Momo, Part};
-use faer::{Mat, Side};
+use faer::Mat;
 
 /// σ of a blendshape weight in the expression part: the kit's weights lie in [0, 1], and faces
 /// in photos mostly use small ones.
@@ -17,31 +17,14 @@ pub const EXPRESSION_SD: f64 = 0.3;
 /// The part whose covariance is Σ_k s² m_k m_kᵀ for the modes `modes` (per-vertex displacements
 /// at one unit): orthonormal directions and variances from the modes' Gram matrix.
 fn part(mean: Vec<f64>, modes: &[Vec<[f64; 3]>], s: f64) -> Result<Part> {
-    let d = mean.len();
-    let k = modes.len();
-    let m = Mat::<f64>::from_fn(d, k, |i, j| s * modes[j][i / 3][i % 3]);
-    let gram = m.transpose() * &m;
-    let evd = gram.self_adjoint_eigen(Side::Lower).map_err(|e| {
-        Error::msg(format!(
-            "the FaceKit's modes: eigendecomposition failed: {e:?}"
-        ))
-    })?;
-    let vals = evd.S().column_vector();
-    let mut order: Vec<usize> = (0..k).collect();
-    order.sort_by(|&a, &b| vals[b].total_cmp(&vals[a]));
-    let top = vals[order[0]].max(0.0);
-    order.retain(|&j| vals[j] > 1e-10 * top);
-    let mut basis = Vec::with_capacity(d * order.len());
-    for &j in &order {
-        let v = evd.U().col(j);
-        let u = &m * v;
-        let norm = vals[j].sqrt();
-        basis.extend((0..d).map(|i| (u[i] / norm) as f32));
-    }
+    let m = Mat::<f64>::from_fn(mean.len(), modes.len(), |i, j| s * modes[j][i / 3][i % 3]);
+    let (variance, vectors) = crate::model::pca::gram_eigen(&m)
+        .map_err(|e| Error::msg(format!("the FaceKit's modes: {}", e.message())))?;
+    let basis = crate::model::pca::directions(m, &variance, &vectors, variance.len());
     Ok(Part {
         mean,
         basis,
-        variance: order.iter().map(|&j| vals[j]).collect(),
+        variance,
         noise_variance: 0.0,
     })
 }

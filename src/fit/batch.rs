@@ -167,10 +167,10 @@ pub fn recipe(model: &Recipe, task: &Task) -> Result<Recipe> {
     Ok(r)
 }
 
-/// The recipe's part that all photos of a batch share.
-fn batch_recipe(b: &Batch) -> Result<Recipe> {
+/// The recipe's part that all photos of a batch share (the model by its SHA-256).
+fn batch_recipe(b: &Batch, model_sha256: &str) -> Result<Recipe> {
     let mut r = Recipe::new("fit");
-    r.file("--model", &b.model)?;
+    r.set("--model", format!("sha256:{model_sha256}"));
     if let Some(m) = &b.mapping {
         r.file("--mapping", m)?;
     }
@@ -345,13 +345,15 @@ pub fn run(b: &Batch, progress: &dyn Progress) -> Result<usize> {
     let jobs = jobs(b)?;
     check_outputs(b, &jobs)?;
     let model = load_model(&b.model, b.settings.fitting_vertices)?;
-    let mut shared = batch_recipe(b)?;
+    let model_sha256 = crate::output::result::sha256_file(&b.model)?.1;
+    let mut shared = batch_recipe(b, &model_sha256)?;
     let detector = if jobs.iter().any(|j| j.landmarks.is_none()) {
         let d = Detector::load(
             b.nets.as_deref(),
             b.landmark_mapping.as_deref(),
             &model,
             &b.model,
+            &model_sha256,
         )?;
         shared.set("landmarker", d.recipe());
         Some(d)

@@ -218,7 +218,7 @@ pub fn write_file(
     let model = super::batch::load_model(model_path, 0)?;
     let nets = Nets::load(nets)?;
     let (mut mapping, report) = measure(&model, &model_path.display().to_string(), &nets, o)?;
-    mapping.model_sha256 = Some(crate::landmarker::record::sha256_file(model_path)?);
+    mapping.model_sha256 = Some(crate::output::result::sha256_file(model_path)?.1);
     mapping.write(out)?;
     Ok(report)
 }

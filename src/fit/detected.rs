@@ -11,7 +11,7 @@ use super::face::FitModel;
 use crate::error::{Error, Result};
 use crate::landmarker::mapping::Mapping;
 use crate::landmarker::pipeline::{self, Nets};
-use crate::landmarker::record::{sha256, sha256_file};
+use crate::landmarker::record::sha256;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -45,6 +45,20 @@ pub enum LandmarkSource {
     },
 }
 
+impl LandmarkSource {
+    /// What a fit's report says of detected landmarks (`n` of them); None for a file.
+    pub fn summary(&self, n: usize) -> Option<String> {
+        match self {
+            LandmarkSource::Detector {
+                face, faces, score, ..
+            } => Some(format!(
+                "{n} landmarks detected (face {face} of {faces}, score {score:.2})"
+            )),
+            LandmarkSource::File { .. } => None,
+        }
+    }
+}
+
 /// One detected face's landmarks in photo pixels: iBUG ids "0"–"67" and the dense points
 /// `mp:i` ([`fit_landmarks`]).
 pub struct Face {
@@ -58,8 +72,6 @@ pub struct Detector {
     pub mapping: Arc<Mapping>,
     mapping_name: String,
     mapping_sha256: String,
-    detector_sha256: String,
-    mesh_sha256: String,
 }
 
 /// Where a model's mapping is looked for when none is given: `DIR/STEM.landmark-mapping.json`.
@@ -76,18 +88,16 @@ impl Detector {
         mapping: Option<&Path>,
         model: &FitModel,
         model_path: &Path,
+        model_sha256: &str,
     ) -> Result<Detector> {
         let dir = nets
             .map(Path::to_path_buf)
             .unwrap_or_else(pipeline::default_dir);
         let loaded = Nets::load(&dir)?;
-        let detector_sha256 = sha256_file(&dir.join(pipeline::DETECTOR_FILE))?;
-        let mesh_sha256 = sha256_file(&dir.join(pipeline::MESH_FILE))?;
-        let model_sha256 = sha256_file(model_path)?;
         let (mapping, name) = match mapping {
             Some(p) => {
                 let m = Mapping::read(p)?;
-                if let Some(why) = m.other_model(&model_sha256) {
+                if let Some(why) = m.other_model(model_sha256) {
                     return Err(Error::file(
                         p,
                         format!("{why}: not {}'s mapping", model_path.display()),
@@ -99,12 +109,12 @@ impl Detector {
                 let p = beside(model_path);
                 let found = p.is_file().then(|| Mapping::read(&p));
                 match found {
-                    Some(Ok(m)) if m.other_model(&model_sha256).is_none() => {
+                    Some(Ok(m)) if m.other_model(model_sha256).is_none() => {
                         (m, p.display().to_string())
                     }
                     other => {
                         if let Some(why) = match other {
-                            Some(Ok(m)) => m.other_model(&model_sha256),
+                            Some(Ok(m)) => m.other_model(model_sha256),
                             Some(Err(e)) => Some(e.to_string()),
                             None => None,
                         } {
@@ -126,7 +136,7 @@ impl Detector {
                             &loaded,
                             &o,
                         )?;
-                        m.model_sha256 = Some(model_sha256.clone());
+                        m.model_sha256 = Some(model_sha256.to_string());
                         (m, "measured".to_string())
                     }
                 }
@@ -148,8 +158,6 @@ impl Detector {
             mapping: Arc::new(mapping),
             mapping_name: name,
             mapping_sha256,
-            detector_sha256,
-            mesh_sha256,
         })
     }
 
@@ -157,7 +165,7 @@ impl Detector {
     pub fn recipe(&self) -> String {
         format!(
             "detector sha256:{}, mesh sha256:{}, mapping sha256:{}",
-            self.detector_sha256, self.mesh_sha256, self.mapping_sha256
+            self.nets.detector_sha256, self.nets.mesh_sha256, self.mapping_sha256
         )
     }
 
@@ -178,8 +186,8 @@ impl Detector {
                         score: f.detection.score,
                         presence: f.presence,
                         bbox: [b.xmin, b.ymin, b.xmax, b.ymax],
-                        detector_sha256: self.detector_sha256.clone(),
-                        mesh_sha256: self.mesh_sha256.clone(),
+                        detector_sha256: self.nets.detector_sha256.clone(),
+                        mesh_sha256: self.nets.mesh_sha256.clone(),
                         mapping: self.mapping_name.clone(),
                         mapping_sha256: self.mapping_sha256.clone(),
                     },

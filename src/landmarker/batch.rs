@@ -208,15 +208,14 @@ impl Setup {
         let nets = Nets::load(&nets_dir)?;
         let mut recipe = BTreeMap::new();
         let mut inputs = vec![];
-        for (key, file) in [
-            ("detector", pipeline::DETECTOR_FILE),
-            ("mesh", pipeline::MESH_FILE),
+        for (key, file, sha256) in [
+            ("detector", pipeline::DETECTOR_FILE, &nets.detector_sha256),
+            ("mesh", pipeline::MESH_FILE, &nets.mesh_sha256),
         ] {
-            let s = sum_file(&nets_dir.join(file))?;
-            recipe.insert(key.to_string(), format!("sha256:{}", s.sha256));
+            recipe.insert(key.to_string(), format!("sha256:{sha256}"));
             inputs.push(Input {
                 file: file.into(),
-                sha256: s.sha256,
+                sha256: sha256.clone(),
             });
         }
         let mapping = match &b.mapping {

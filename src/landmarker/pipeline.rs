@@ -33,6 +33,9 @@ pub struct Nets {
     logits: usize,
     points: usize,
     presence: usize,
+    /// The files' SHA-256, from the bytes read.
+    pub detector_sha256: String,
+    pub mesh_sha256: String,
 }
 
 /// One face: the detector's box and keypoints, the crop the points came from, and the points.
@@ -60,10 +63,17 @@ impl Nets {
                      the folder that holds it)",
                 ));
             }
-            Model::read(&path)
+            let bytes = std::fs::read(&path).map_err(|e| Error::file(&path, e))?;
+            Ok((
+                Model::from_bytes(&bytes, &path)?,
+                super::record::sha256(&bytes),
+            ))
         };
-        let (detector, mesh) = (read(DETECTOR_FILE)?, read(MESH_FILE)?);
+        let ((detector, detector_sha256), (mesh, mesh_sha256)) =
+            (read(DETECTOR_FILE)?, read(MESH_FILE)?);
         Ok(Nets {
+            detector_sha256,
+            mesh_sha256,
             boxes: output(&detector, detection::NUM_BOXES * detection::NUM_COORDS)?,
             logits: output(&detector, detection::NUM_BOXES)?,
             points: output(&mesh, 3 * NUM_LANDMARKS)?,

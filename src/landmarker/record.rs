@@ -1,7 +1,7 @@
 //! What `facemorph landmarks` writes per face (`STEM.json`) and how it names the files it read and
 //! wrote: by size and SHA-256, so that `--resume` knows its own outputs from a user's.
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
@@ -25,13 +25,8 @@ pub(super) fn sum_bytes(data: &[u8]) -> Sum {
 }
 
 pub(super) fn sum_file(path: &Path) -> Result<Sum> {
-    let data = std::fs::read(path).map_err(|e| Error::file(path, e))?;
-    Ok(sum_bytes(&data))
-}
-
-/// A file's SHA-256 in hex.
-pub fn sha256_file(path: &Path) -> Result<String> {
-    Ok(sum_file(path)?.sha256)
+    let (bytes, sha256) = crate::output::result::sha256_file(path)?;
+    Ok(Sum { bytes, sha256 })
 }
 
 /// Bytes' SHA-256 in hex.

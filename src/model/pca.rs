@@ -90,22 +90,11 @@ pub fn pca(mut data: Mat<f64>, opts: &Options) -> Result<(Part, Report)> {
     if let Some(j) = (0..n).find(|&j| data.col_as_slice(j).iter().any(|x| !x.is_finite())) {
         return Err(Error::msg(format!("sample {j} has a non-finite value")));
     }
-    let gram = data.transpose() * &data;
-    let evd = gram.self_adjoint_eigen(Side::Lower).map_err(|e| {
-        Error::msg(format!(
-            "eigendecomposition of the Gram matrix failed: {e:?}"
-        ))
-    })?;
-    let s = evd.S().column_vector();
-    // faer sorts eigenvalues increasing; the centred data has rank ≤ n − 1, and round-off
-    // leaves the null direction (the mean) at ~1e-16 of the top: cut relative to the largest.
-    let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&a, &b| s[b].total_cmp(&s[a]));
-    let top = s[order[0]].max(0.0);
-    order.retain(|&k| s[k] > 1e-12 * top);
-    order.truncate(n - 1);
+    let (mut values, vectors) = gram_eigen(&data)?;
+    // The centred data has rank ≤ n − 1 (the mean is its null direction).
+    values.truncate(n - 1);
     let scale = 1.0 / (n - 1) as f64;
-    let eigenvalues: Vec<f64> = order.iter().map(|&k| s[k] * scale).collect();
+    let eigenvalues: Vec<f64> = values.iter().map(|&v| v * scale).collect();
     let total: f64 = eigenvalues.iter().sum();
     if eigenvalues.is_empty() {
         return Err(Error::msg(format!(
@@ -133,22 +122,7 @@ pub fn pca(mut data: Mat<f64>, opts: &Options) -> Result<(Part, Report)> {
         Noise::Ppca if d > q => (eigenvalues[q..].iter().sum::<f64>() / (d - q) as f64).max(0.0),
         Noise::Ppca => 0.0,
     };
-    let v = evd.U();
-    let mut vq = Mat::<f64>::zeros(n, q);
-    for (c, &k) in order.iter().take(q).enumerate() {
-        let inv = 1.0 / s[k].sqrt();
-        for r in 0..n {
-            vq[(r, c)] = v[(r, k)] * inv;
-        }
-    }
-    let u = &data * &vq;
-    drop(data);
-    let mut basis = vec![0f32; d * q];
-    for c in 0..q {
-        for (b, x) in basis[c * d..(c + 1) * d].iter_mut().zip(u.col_as_slice(c)) {
-            *b = *x as f32;
-        }
-    }
+    let basis = directions(data, &values, &vectors, q);
     let variance: Vec<f64> = eigenvalues[..q]
         .iter()
         .map(|l| (l - noise).max(0.0))
@@ -170,6 +144,50 @@ pub fn pca(mut data: Mat<f64>, opts: &Options) -> Result<(Part, Report)> {
             noise_variance: noise,
         },
     ))
+}
+
+/// The eigenpairs of the Gram matrix dataᵀ·data of the columns of `data` (d × n), eigenvalues
+/// decreasing, those above 1e-12 of the largest (round-off leaves a null direction at ~1e-16 of
+/// the top), and their eigenvectors as the columns of an n × m matrix in the same order.
+pub fn gram_eigen(data: &Mat<f64>) -> Result<(Vec<f64>, Mat<f64>)> {
+    let n = data.ncols();
+    let gram = data.transpose() * data;
+    let evd = gram.self_adjoint_eigen(Side::Lower).map_err(|e| {
+        Error::msg(format!(
+            "eigendecomposition of the Gram matrix failed: {e:?}"
+        ))
+    })?;
+    let s = evd.S().column_vector();
+    // faer sorts eigenvalues increasing.
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| s[b].total_cmp(&s[a]));
+    let top = order.first().map_or(0.0, |&k| s[k].max(0.0));
+    order.retain(|&k| s[k] > 1e-12 * top);
+    let u = evd.U();
+    let vectors = Mat::<f64>::from_fn(n, order.len(), |r, c| u[(r, order[c])]);
+    Ok((order.iter().map(|&k| s[k]).collect(), vectors))
+}
+
+/// The unit directions data·v/√μ of the first `q` eigenpairs of [`gram_eigen`], as a column-major
+/// d × q basis. Consumes `data`, so that it is gone before the basis is made.
+pub fn directions(data: Mat<f64>, values: &[f64], vectors: &Mat<f64>, q: usize) -> Vec<f32> {
+    let (d, n) = (data.nrows(), data.ncols());
+    let mut vq = Mat::<f64>::zeros(n, q);
+    for c in 0..q {
+        let inv = 1.0 / values[c].sqrt();
+        for r in 0..n {
+            vq[(r, c)] = vectors[(r, c)] * inv;
+        }
+    }
+    let u = &data * &vq;
+    drop(data);
+    let mut basis = vec![0f32; d * q];
+    for c in 0..q {
+        for (b, x) in basis[c * d..(c + 1) * d].iter_mut().zip(u.col_as_slice(c)) {
+            *b = *x as f32;
+        }
+    }
+    basis
 }
 
 /// Principal angles (degrees, increasing) between the spans of the first `k` columns of two

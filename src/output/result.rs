@@ -79,7 +79,8 @@ struct Sum {
     sha256: String,
 }
 
-fn sha256_file(path: &Path) -> Result<(u64, String)> {
+/// A file's size and SHA-256 (hex), streamed.
+pub fn sha256_file(path: &Path) -> Result<(u64, String)> {
     let mut f = std::fs::File::open(path).map_err(|e| Error::file(path, e))?;
     let mut h = Sha256::new();
     let bytes = std::io::copy(&mut f, &mut h).map_err(|e| Error::file(path, e))?;
